@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import gearjax
-from gearjax import config, plot, tooth_stiffness
+from gearjax import config, plot, energy_method
 from gearjax.cli import stiffness_report
 
 PRESET = "ngw3-sugar-mill"
@@ -53,7 +53,7 @@ def _run(out: Path) -> dict:
             label = f"{stage} {kind}"
             s0, s1 = float(pair.contact_start), float(pair.contact_end)
             s = np.linspace(s0, s1, 200)  # positions on the line of action [m] from T1
-            comp = tooth_stiffness.single_pair_stiffness(pair, s, material)
+            comp = energy_method.single_pair_stiffness(pair, s, material)
             roll = (s - s0) * 1e3
             hertz[label] = (roll, np.asarray(comp["hertz"]) * np.ones_like(roll))
             foundation[label + " (driving)"] = (roll, np.asarray(comp["foundation1"]))

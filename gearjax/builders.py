@@ -4,7 +4,7 @@ r"""Builders: common gear trains written as :mod:`gearjax.network` descriptions 
   from explicit lumped parameters (Lin & Parker 1999 translational–torsional model, or the purely
   torsional one), returning the :class:`~gearjax.model.GearTrainModel` and a :class:`StageInfo`.
 - :func:`planetary_stage_from_geometry`: the same from tooth numbers, module, face width and a
-  density, through :mod:`gearjax.geometry` and :mod:`gearjax.tooth_stiffness`.
+  density, through :mod:`gearjax.geometry` and :mod:`gearjax.energy_method`.
 - :func:`load_lumped_stage_preset`: a lumped single stage from a TOML preset
   (``presets/lin-parker-1999.toml``; schema in :func:`lumped_stage_from_table`).
 
@@ -421,7 +421,7 @@ def planetary_stage_network(
     if unknown:
         raise ValueError(f"`eccentricities` keys must be among sun, ring, sun_position, ring_position, planets; got {sorted(unknown)}.")
     # errors as centre displacements of the assembly (network.CentreError): the network projects
-    # them on each mesh's own line of action (gearjax.errors keeps the closed forms as a reference)
+    # them on each mesh's own line of action (gearjax.manufacturing_errors keeps the closed forms as a reference)
     errors = []
     if pin_errors is not None:
         pe = jnp.asarray(pin_errors, dtype=float)
@@ -546,7 +546,7 @@ def planetary_stage(
     - `mesh_phasing`: apply Parker & Lin phases (needs tooth numbers); `sun_ring_phase` γ_rs
       [cycles] (see :func:`gearjax.phasing.sun_ring_phase`; default 0, an assumption).
     - `pin_errors` (N, 2) (tangential, radial) [m]; `eccentricities`: {"sun": (E, β), "ring": …,
-      "sun_position": …, "ring_position": …, "planets": (N, 2)} (:mod:`gearjax.errors`).
+      "sun_position": …, "ring_position": …, "planets": (N, 2)} (:mod:`gearjax.manufacturing_errors`).
     - `input_torque` [N m] with `torque_amplitude` [N m], `torque_frequency` [Hz], `torque_phase`
       [rad]; `output_torque`: a number [N m] or "balance" (−T_in ω_in/ω_out, lossless).
     - `n_harmonics`, `stiffness_law`, `backlash_law`, `backlash_sharpness`: passed to
@@ -671,7 +671,7 @@ def load_lumped_stage_preset(path_or_name: str | Path, n_planets: int | None = N
 
 
 # --------------------------------------------------------------------------------------------
-# from geometry (uses gearjax.geometry / gearjax.tooth_stiffness)
+# from geometry (uses gearjax.geometry / gearjax.energy_method)
 # --------------------------------------------------------------------------------------------
 def planetary_stage_from_geometry(
     *,
@@ -706,7 +706,7 @@ def planetary_stage_from_geometry(
       from its reference radius to reference radius + `ring_rim_modules` modules
       (I = m (r_i² + r_o²)/2); the carrier, unless given, is a solid disc of radius
       (planet-centre radius + planet reference radius) and thickness `face_width`/2.
-    - Mesh stiffness from :func:`gearjax.tooth_stiffness.mesh_stiffness_curve` (potential-energy
+    - Mesh stiffness from :func:`gearjax.energy_method.mesh_stiffness_curve` (potential-energy
       method) sampled over one mesh period (`n_samples`) and fitted with `n_harmonics` Fourier
       terms (`stiffness="fourier"`), or its mean (`"mean"`).
     - `bearing_stiffness`, `torsional_stiffness`: {member: value} [N/m] (defaults: bearings 1e8 N/m,
@@ -716,8 +716,8 @@ def planetary_stage_from_geometry(
     mesh frequency and phasing follow.
     """
     from . import geometry as geo
-    from . import tooth_stiffness as ts
-    from .stiffness import mesh_stiffness_form
+    from . import energy_method as ts
+    from .mesh_stiffness import mesh_stiffness_form
 
     xs, xp, xr = profile_shift
     sun_g = geo.Gear(z_sun, module, pressure_angle, xs, face_width)

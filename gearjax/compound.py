@@ -54,7 +54,7 @@ give a `backlash` and solve with ``law="deadzone"`` to let them separate.
 
 Mesh stiffness forms (a number [N/m] or a form of :mod:`gearjax.mesh_forms`) are given per group
 with the first gear of the group's pair driving, (s1 → a), (a → b), (s2 → b), (b → r), phase 0 where
-a new tooth pair enters contact (:func:`gearjax.stiffness.mesh_stiffness_form`). When the static
+a new tooth pair enters contact (:func:`gearjax.mesh_stiffness.mesh_stiffness_form`). When the static
 solution shows that the other gear drives (power sense, carrier frame), the form is time-reversed,
 k(p) → k(ε − p) (:class:`ReversedStiffness`): contact then runs the path of contact the other way.
 
@@ -76,7 +76,7 @@ Errors. A pin-hole position error of planet P (tangential e_t along e_t(ψ_P), c
 positive, radial e_r along e_r(ψ_P)) is a :class:`gearjax.network.CentreError` fixed in the
 carrier: its centre offset Δ adds e0 = ±n·Δ to each of P's meshes, n the mesh's line of action (+
 where P is the mesh's first body, − where it is the second) — the paper's eqs 3–5 projection of a
-position error on each line of action (for a simple planet, :func:`gearjax.errors.pin_hole_te`).
+position error on each line of action (for a simple planet, :func:`gearjax.manufacturing_errors.pin_hole_te`).
 
 The builder needs concrete values (the flank choice is a static solve): sweep designs by
 rebuilding, or with ``eqx.tree_at`` on the assembled model. Units SI.
@@ -887,14 +887,14 @@ def load_ravigneaux_params(name: str | Path = "ravigneaux-14ftm20", *, stiffness
       `ring_rim_modules` modules beyond, the carrier a disc of radius r_cb + r_b,ref and thickness
       `carrier_thickness_mm`; density from ``[material]``.
     - Mesh stiffness: ``[mesh] stiffness_N_per_m`` (per group) or, from the geometry,
-      :func:`gearjax.stiffness.mesh_stiffness_form` of each pair in the driving order of
+      :func:`gearjax.mesh_stiffness.mesh_stiffness_form` of each pair in the driving order of
       :data:`GROUPS` with ``method`` = `stiffness` (default the file's ``[mesh] method``,
       "energy"; "mean", "rectangular", "harmonic", "iso6336" also), `n_harmonics`, `n_samples`.
     - `errors`: also set the file's ``[errors] pin_hole_um`` (planet → [tangential, radial] µm) as
       `pin_errors` (otherwise recorded in `notes` only).
     """
-    from .stiffness import METHODS, mesh_stiffness_form
-    from .tooth_stiffness import Material
+    from .mesh_stiffness import METHODS, mesh_stiffness_form
+    from .energy_method import Material
 
     from .config import load_preset_or_file
 
@@ -957,7 +957,7 @@ def load_ravigneaux_params(name: str | Path = "ravigneaux-14ftm20", *, stiffness
             raise ValueError(f"`stiffness` must be one of {METHODS}, got {method!r}.")
         forms = {}
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # fillet-foundation fit range notes of tooth_stiffness
+            warnings.simplefilter("ignore")  # fillet-foundation fit range notes of energy_method
             for g, (a, b) in GROUPS.items():
                 forms[g] = mesh_stiffness_form(GearPair(gears[a], gears[b]), material, method=method,
                                                n_harmonics=nh, n_samples=ns)

@@ -107,8 +107,8 @@ def _pair_of(value: Any, key: str, *, integer: bool = False) -> tuple:
 
 
 def material_from_config(cfg: dict[str, Any]):
-    """``[material]`` table → :class:`gearjax.tooth_stiffness.Material` (steel by default)."""
-    from .tooth_stiffness import Material
+    """``[material]`` table → :class:`gearjax.energy_method.Material` (steel by default)."""
+    from .energy_method import Material
 
     table = cfg.get("material", {})
     if not isinstance(table, dict):

@@ -14,7 +14,7 @@ Conventions
   centre* (outwards), i.e. the tool (pinion cutter) is moved outwards. This is the convention of the
   KHK / SDP-SI handbooks and of Sun et al.'s Table 1 (its coaxial condition holds only with it); it is
   −x of ISO 21771 / DIN 3960, which count an internal gear's x positive towards its tip (the ISO 6336
-  formula in :mod:`gearjax.tooth_stiffness` flips the sign accordingly). Then
+  formula in :mod:`gearjax.energy_method` flips the sign accordingly). Then
 
       r_a2 = r_2 − (h_a* − x_2) m        (tip circle = inner circle)
       r_f2 = r_2 + (h_f* + x_2) m        (root circle = outer circle)
@@ -95,14 +95,14 @@ class Gear(eqx.Module):
     Fields (SI): ``teeth`` (static int), ``module`` [m], ``pressure_angle`` [rad], ``profile_shift``
     x [-], ``face_width`` [m], ``internal`` (static), ``addendum_coef`` h_a*, ``dedendum_coef`` h_f*,
     ``root_fillet_coef`` ρ_f* (basic-rack tip radius / m; geometry record, the beam model of
-    :mod:`gearjax.tooth_stiffness` does not resolve the fillet shape), ``bore_radius`` [m] or None.
+    :mod:`gearjax.energy_method` does not resolve the fillet shape), ``bore_radius`` [m] or None.
 
     ``bore_radius`` is the radius that bounds the gear body for the fillet-foundation term: the
     hub bore r_int of an external gear or the **outer rim radius** of a ring. Default (None):
 
     * external: r_int = 0.5 r_f — a solid blank on a shaft of half the root diameter (h_f = r_f/r_int
       = 2). Sainsot et al.'s fit covers h_f ≳ 1.8 only (their coefficient ranges, see
-      tooth_stiffness.sainsot_fit_check); thinner rims (r_f − r_int ≲ 0.45 r_f) are extrapolation,
+      energy_method.sainsot_fit_check); thinner rims (r_f − r_int ≲ 0.45 r_f) are extrapolation,
       so a "rim of 3 modules" default would fall outside the fit for most gears.
     * internal: r_o = r_f2 + 3.5 m (rim 3.5 modules thick outside the root circle, ≥ the usual
       3 m rim rule). Sainsot's fit is for external gears; the ring foundation is an approximation.

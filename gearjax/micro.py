@@ -70,7 +70,7 @@ from .friction import ConstantFriction, MixedEHLFriction, reduced_modulus
 from .model import GearTrainModel
 from .multistage import Coupling, TrainInfo, series_train, stage_network_from_geometry
 from .network import Support, ToothFriction
-from .tooth_stiffness import Material
+from .energy_method import Material
 
 __all__ = [
     "PAPER",
@@ -461,7 +461,7 @@ def micro3(
     }
     with warnings.catch_warnings():
         # the ring's foundation term extrapolates Sainsot's external-gear fit (documented in
-        # gearjax.tooth_stiffness); it is the same for every micro ring
+        # gearjax.energy_method); it is the same for every micro ring
         warnings.filterwarnings("ignore", message=".*[Ss]ainsot.*")
         mdl, tinfo = series_train(
             specs, couplings, input_torque=t_in, input_speed=w_in, names=names,

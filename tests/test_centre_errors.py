@@ -1,5 +1,5 @@
 """Manufacturing errors as centre displacements projected on the assembly's lines of action
-(network.CentreError) against the closed forms of gearjax.errors (Peng & Wu, AGMA 14FTM20,
+(network.CentreError) against the closed forms of gearjax.manufacturing_errors (Peng & Wu, AGMA 14FTM20,
 eqs 3–7), a carrier eccentricity against moving every pin, and user-named mesh groups."""
 
 import dataclasses
@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gearjax import analysis, errors, network as nw, static
+from gearjax import analysis, manufacturing_errors as errors, network as nw, static
 from gearjax.builders import Member, planetary_stage_network
 from gearjax.dynamics import transmission_error
 

@@ -50,10 +50,10 @@ def test_stiffness_json_contract(capsys, pair_file):
     assert rep["min_N_per_m"] < rep["mean_N_per_m"] < rep["max_N_per_m"]  # a real fluctuation
     assert rep["max_N_per_m"] / rep["min_N_per_m"] > 1.3  # single/double contact alternate
     # the sampled mean agrees with the exact path integral (1/p_b)∫k ds of the same pair
-    from gearjax import config, tooth_stiffness
+    from gearjax import config, energy_method
 
     pair, mat = config.pair_from_config(config.load_toml(pair_file))
-    np.testing.assert_allclose(rep["mean_N_per_m"], float(tooth_stiffness.mean_mesh_stiffness(pair, mat)), rtol=5e-3)
+    np.testing.assert_allclose(rep["mean_N_per_m"], float(energy_method.mean_mesh_stiffness(pair, mat)), rtol=5e-3)
     assert th[-1] < 2 * np.pi / 25 + 1e-12  # one mesh period of the driving gear
     assert 1.0 < rep["contact_ratio"] < 2.0
     assert 1e9 < rep["mean_N_per_m"] < 1e11

@@ -1,7 +1,7 @@
 """Compound sets (gearjax.compound): the Ravigneaux set of the AGMA 14FTM20 paper (Peng & Wu) and the
 double-planet stage, checked against hand numbers from the tooth numbers (Willis), statics (torque
 and power balance, static determinacy of a floating member), the error projections of
-gearjax.errors and the simple-stage phasing of gearjax.phasing."""
+gearjax.manufacturing_errors and the simple-stage phasing of gearjax.phasing."""
 
 import math
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gearjax import compound as cp
-from gearjax import errors, phasing
+from gearjax import manufacturing_errors as errors, phasing
 from gearjax.geometry import Gear, GearPair
 from gearjax.mesh_forms import FourierStiffness, HarmonicStiffness
 from gearjax.static import static_equilibrium
@@ -151,7 +151,7 @@ def test_pin_hole_error_on_long_planet(built):
     _, ls = cp.compound_load_sharing(model, info, definition="peak")
     for g in ("s1-a", "a-b", "s2-b", "r-b"):
         assert float(ls[g].max) > 1.01, g
-    # projections: on the simple-planet meshes of b1 they are gearjax.errors.pin_hole_te's, with the
+    # projections: on the simple-planet meshes of b1 they are gearjax.manufacturing_errors.pin_hole_te's, with the
     # sign of the loaded flank (s2-b +1 here, r-b flipped to −1)
     es, er = errors.pin_hole_te(jnp.array([e]), jnp.array([0.0]), ALPHA, ALPHA)
     te = dict(zip(model.mesh_labels, np.asarray(model.te_const)))

@@ -366,7 +366,7 @@ def test_assembly_is_differentiable():
 @pytest.mark.filterwarnings("ignore:.*fillet-foundation fit:UserWarning")
 def test_from_geometry_path():
     pytest.importorskip("gearjax.geometry")
-    pytest.importorskip("gearjax.tooth_stiffness")
+    pytest.importorskip("gearjax.energy_method")
     from gearjax.builders import planetary_stage_from_geometry
 
     model, info = planetary_stage_from_geometry(z_sun=21, z_planet=30, z_ring=81, module=2e-3,
@@ -450,8 +450,8 @@ def test_builder_errors_fill_transmission_error_fields():
     e0 = np.asarray(model.te_const)
     assert e0[0] == pytest.approx(-10e-6 * math.cos(ALPHA)) and e0[3] == pytest.approx(-10e-6 * math.cos(ALPHA))
     assert e0[2] == pytest.approx(-5e-6 * math.sin(ALPHA)) and e0[5] == pytest.approx(5e-6 * math.sin(ALPHA))
-    # the rotating errors: the network's projection equals the closed forms of gearjax.errors
-    from gearjax import errors as gerr
+    # the rotating errors: the network's projection equals the closed forms of gearjax.manufacturing_errors
+    from gearjax import manufacturing_errors as gerr
     from gearjax.dynamics import transmission_error
 
     psi = 2 * np.pi * np.arange(3) / 3

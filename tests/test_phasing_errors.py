@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import gearjax  # noqa: F401
-from gearjax import errors as er
+from gearjax import manufacturing_errors as er
 from gearjax import phasing as ph
 from gearjax.builders import Member, planetary_stage
 

@@ -349,7 +349,7 @@ poisson = 0.3
 
 
 def test_stiffness_json_no_samples_and_readable(capsys, tmp_path):
-    from gearjax import config, tooth_stiffness
+    from gearjax import config, energy_method
 
     p = tmp_path / "pair.toml"
     p.write_text(PAIR)
@@ -359,7 +359,7 @@ def test_stiffness_json_no_samples_and_readable(capsys, tmp_path):
     rep = json.loads(cap.out)
     assert "samples" not in rep and len(cap.out) < 2000
     pair, mat = config.pair_from_config(config.load_toml(p))
-    np.testing.assert_allclose(rep["mean_N_per_m"], float(tooth_stiffness.mean_mesh_stiffness(pair, mat)), rtol=5e-3)
+    np.testing.assert_allclose(rep["mean_N_per_m"], float(energy_method.mean_mesh_stiffness(pair, mat)), rtol=5e-3)
     rc = cli.main(["stiffness", str(p), "--json"])
     out = capsys.readouterr().out
     assert rc == 0

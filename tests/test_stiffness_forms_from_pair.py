@@ -1,11 +1,11 @@
-"""gearjax.stiffness: every method yields a form whose mean agrees with its source."""
+"""gearjax.mesh_stiffness: every method yields a form whose mean agrees with its source."""
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gearjax import geometry, tooth_stiffness as ts
-from gearjax.stiffness import mesh_stiffness_form
+from gearjax import geometry, energy_method as ts
+from gearjax.mesh_stiffness import mesh_stiffness_form
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Tests of gearjax.tooth_stiffness (potential-energy mesh stiffness, ISO 6336 cross-check)."""
+"""Tests of gearjax.energy_method (potential-energy mesh stiffness, ISO 6336 cross-check)."""
 
 import math
 import warnings
@@ -11,7 +11,7 @@ import pytest
 
 import gearjax  # noqa: F401  (float64)
 from gearjax.geometry import Gear, GearPair, check_pair
-from gearjax.tooth_stiffness import (Material, hertz_stiffness, iso6336_stiffness, mean_mesh_stiffness,
+from gearjax.energy_method import (Material, hertz_stiffness, iso6336_stiffness, mean_mesh_stiffness,
                                      mesh_stiffness, mesh_stiffness_curve, mesh_stiffness_stats,
                                      single_pair_stiffness, tooth_compliances, _half_angle, _phi_of_r)
 
@@ -256,7 +256,7 @@ def test_seed_s1_stage1_magnitudes_and_internal_mesh():
 
 
 def test_sainsot_range_warning():
-    from gearjax.tooth_stiffness import sainsot_fit_check
+    from gearjax.energy_method import sainsot_fit_check
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -270,7 +270,7 @@ def test_foundation_switch_and_iso_internal_sign():
     import warnings as _w
 
     from gearjax.geometry import Gear, GearPair
-    from gearjax.tooth_stiffness import Material, iso6336_stiffness, mean_mesh_stiffness
+    from gearjax.energy_method import Material, iso6336_stiffness, mean_mesh_stiffness
 
     a = np.radians(20.0)
     ext = GearPair(Gear(19, 3.2e-3, a, 0.0, 16e-3), Gear(48, 3.2e-3, a, 0.0, 16e-3))
@@ -278,7 +278,7 @@ def test_foundation_switch_and_iso_internal_sign():
     with_f = float(mean_mesh_stiffness(ext, mat))
     without_f = float(mean_mesh_stiffness(ext, mat, foundation=False))
     assert 1.5 < without_f / with_f < 3.0, (with_f, without_f)
-    from gearjax.tooth_stiffness import mesh_stiffness_stats
+    from gearjax.energy_method import mesh_stiffness_stats
 
     st = mesh_stiffness_stats(ext, mat, n_samples=256, foundation=False)  # exact and sampled means agree
     np.testing.assert_allclose(float(st["mean"]), float(st["sampled_mean"]), rtol=2e-3)

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
 
 
 def _source(args):
-    from . import config
-    from .cli import UserError
+    from .. import config
+    from .common import UserError
 
     if bool(args.config) == bool(args.preset):
         raise UserError("give either CONFIG.toml or --preset NAME (see `gearjax presets`)")
@@ -23,7 +23,7 @@ def _source(args):
 
 
 def _build(args, source=None, **overrides):
-    from . import config
+    from .. import config
 
     cfg, src = _source(args) if source is None else source
     model, info = config.stage_model_from_config(
@@ -45,7 +45,7 @@ def modes_report(model, info) -> dict:
     A model with rotating-frame terms gets its rotating-frame modes (``natural_modes(...,
     gyroscopic=True)``), whose growth rates [1/s] and stability flags are reported; `stable` is
     False when some mode grows (flutter or divergence), and `instability` then says which."""
-    from . import modal
+    from .. import modal
 
     gyro = _rotating(model)
     modes = modal.natural_modes(model, gyroscopic=gyro)
@@ -93,8 +93,8 @@ def modes_report(model, info) -> dict:
 # ------------------------------------------------------------------------------- whole trains
 def _whole_train(args, source):
     """(model, TrainSummary) when the source is a whole-train file and no --stage is asked, else None."""
-    from . import trains
-    from .cli import UserError
+    from .. import trains
+    from .common import UserError
 
     cfg, src = source
     if getattr(args, "stage", None) is not None or trains.train_kind(cfg) is None:
@@ -140,7 +140,7 @@ def _sharing_numbers(ls) -> dict:
 
 def train_modes_report(model, summary) -> dict:
     """Natural modes of a whole train (rotating-frame modes when the model has those terms)."""
-    from . import modal
+    from .. import modal
 
     gyro = _rotating(model)
     modes = modal.natural_modes(model, gyroscopic=gyro)
@@ -169,7 +169,7 @@ def simulate_train(model, summary, *, periods: int, transient: int, n_per_period
     its own mesh period."""
     import warnings
 
-    from . import analysis, solve, static
+    from .. import analysis, solve, static
 
     fmax = max(summary.group_frequency.values()) if summary.group_frequency else 0.0
     if not fmax > 0:
@@ -202,7 +202,7 @@ def simulate_train(model, summary, *, periods: int, transient: int, n_per_period
 def cmd_modes(args) -> int:
     import warnings
 
-    from .cli import _print_json
+    from .common import _print_json
 
     source = _source(args)
     train = _whole_train(args, source)
@@ -246,7 +246,7 @@ def cmd_modes(args) -> int:
 # --------------------------------------------------------------------------------------- simulate
 def simulate_stage(model, info, *, periods: int, transient: int, n_per_period: int, method: str = "adaptive"):
     """Steady-state run + quasi-static load sharing of a built stage; returns plain arrays/numbers."""
-    from . import analysis, solve, static
+    from .. import analysis, solve, static
 
     period = 1.0 / float(info.mesh_frequency) if info.mesh_frequency > 0 else None
     if period is None:
@@ -287,7 +287,7 @@ def simulate_stage(model, info, *, periods: int, transient: int, n_per_period: i
 
 
 def _plots(out: Path, model, info, sim) -> list[str]:
-    from . import analysis, plot
+    from .. import analysis, plot
 
     res = sim["result"]
     ts = np.asarray(res.ts)
@@ -312,7 +312,7 @@ def _plots(out: Path, model, info, sim) -> list[str]:
 
 
 def cmd_simulate(args) -> int:
-    from .cli import UserError, _json_default, _print_json
+    from .common import UserError, _json_default, _print_json
 
     if args.periods < 1 or args.transient < 0 or args.samples < 4:
         raise UserError("`--periods` must be ≥ 1, `--transient` ≥ 0 and `--samples` ≥ 4")
@@ -374,7 +374,7 @@ def cmd_simulate(args) -> int:
 
 
 def _simulate_whole_train(args, source, model, summary) -> int:
-    from .cli import _json_default, _print_json
+    from .common import _json_default, _print_json
 
     res, summary_out = simulate_train(model, summary, periods=args.periods, transient=args.transient,
                                       n_per_period=args.samples, method=args.method)

@@ -4,7 +4,7 @@
 :class:`~gearjax.mesh_forms.AbstractMeshStiffness` over the mesh phase p [cycles]
 (p = θ z₁ / 2π, θ the driving gear's rotation, p = 0 where a tooth pair enters contact):
 
-- ``"energy"`` — the potential-energy k(θ) of :mod:`gearjax.tooth_stiffness`, sampled over one
+- ``"energy"`` — the potential-energy k(θ) of :mod:`gearjax.energy_method`, sampled over one
   mesh period and fitted with ``n_harmonics`` Fourier terms (the micro-planetary paper's eq 9);
 - ``"rectangular"`` — the rectangular wave (the two-speed transmission paper's eqs 1–4) whose levels are the mean
   energy-method stiffness in the ⌊ε⌋-pair and (⌊ε⌋+1)-pair zones and whose duty is from ε;
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from . import tooth_stiffness as ts
+from . import energy_method as ts
 from .mesh_forms import (
     AbstractMeshStiffness,
     ConstantStiffness,
