@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -62,3 +63,68 @@ def _print_json(obj) -> None:
     print(_json_text(obj))
 
 
+
+
+# ---------------------------------------------------------------- conventions shared by subcommands
+def add_output_args(parser, *, out_required: bool = False, plot: bool = True) -> None:
+    """The flags every subcommand that writes results takes: ``--out DIR``, ``--json``, ``--plot``
+    (write figures into DIR), ``--quiet`` (no progress or summary text; errors still go to stderr)."""
+    parser.add_argument("--out", metavar="DIR", required=out_required,
+                        help="output directory (created; must not be an existing file)")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object on stdout")
+    if plot:
+        parser.add_argument("--plot", action="store_true", help="write figures (PNG) into --out DIR")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines or summary text")
+
+
+def prepare_out_dir(path) -> Path:
+    """Check an ``--out`` directory *before* a run and create it; a UserError names the problem."""
+
+    if path is None:
+        raise UserError("--out DIR is required to write results")
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {out}: cannot create the directory ({exc.strerror})") from None
+    probe = out / ".gearjax-write-test"
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UserError(f"--out {out}: not writable ({exc.strerror})") from None
+    return out
+
+
+class Progress:
+    """A one-line progress indicator on stderr: ``with Progress("sweep", total=n, quiet=q) as p: p.update()``.
+
+    Silent when `quiet` or when stderr is not a terminal and `total` is tiny; prints elapsed time
+    and an estimate of the time left."""
+
+    def __init__(self, label: str, total: int, *, quiet: bool = False):
+        import sys
+        import time
+
+        self.label, self.total, self.quiet = label, max(int(total), 1), quiet
+        self.done = 0
+        self._t0 = time.perf_counter()
+        self._time, self._stream = time.perf_counter, sys.stderr
+
+    def update(self, n: int = 1, note: str = "") -> None:
+        self.done += n
+        if self.quiet:
+            return
+        el = self._time() - self._t0
+        left = el / self.done * (self.total - self.done) if self.done else float("nan")
+        extra = f"  {note}" if note else ""
+        print(f"gearjax: {self.label}: {self.done}/{self.total}  {el:.1f} s elapsed, ~{left:.0f} s left{extra}",
+              file=self._stream, flush=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
