@@ -356,13 +356,20 @@ class Motion(NamedTuple):
     k01: float
 
 
-def classify_motion(points: ArrayLike, lyapunov: ArrayLike, *, lyap_tol: float, rtol: float = 1e-3,
-                    n_max: int = 16, use_zero_one: bool = True, k_tol: float = 0.2,
-                    component: int = 0, **zero_one_kw) -> Motion:
+def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: float | None = None,
+                    rtol: float = 1e-3, n_max: int = 16, use_zero_one: bool = True, k_tol: float = 0.2,
+                    k_chaotic: float = 0.7, component: int = 0, atol: ArrayLike | None = None,
+                    **zero_one_kw) -> Motion:
     """Classify a steady motion from its Poincaré points and largest Lyapunov exponent λ₁ [1/s].
 
-    Rules, in order (`lyap_tol` [1/s] is the level below which |λ₁| counts as zero; choose it
-    against the estimate's accuracy, ~ 1/(n_periods T), and the system's rates):
+    Without an exponent (`lyapunov` None) the rules are: non-finite points → "transient/unknown";
+    :func:`period_n` finds n → "period-n"; fewer than 22 points (too few for a meaningful
+    0–1 test) → "transient/unknown";
+    K < `k_tol` → "quasi-periodic", K > `k_chaotic` → "chaotic" (Gottwald & Melbourne 2009: K
+    near 0 regular, near 1 chaotic), else "transient/unknown". `atol` goes to :func:`period_n`.
+
+    Rules with λ₁, in order (`lyap_tol` [1/s], needed then, is the level below which |λ₁| counts as
+    zero; choose it against the estimate's accuracy, ~ 1/(n_periods T), and the system's rates):
 
     1. non-finite points or λ₁ → "transient/unknown";
     2. λ₁ > `lyap_tol` → "chaotic" (sensitive dependence on initial conditions);
@@ -374,14 +381,27 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike, *, lyap_tol: float, 
     Python-level (returns a :class:`Motion`).
     """
     p = _as_2d(points)
-    lam = float(lyapunov)
     nan = float("nan")
+    if lyapunov is None:
+        if not bool(jnp.all(jnp.isfinite(p))):
+            return Motion("transient/unknown", 0, nan, nan)
+        n = int(period_n(p, rtol, n_max=n_max, atol=atol))
+        if n > 0:
+            return Motion(f"period-{n}", n, nan, nan)
+        if p.shape[0] < 22:
+            return Motion("transient/unknown", 0, nan, nan)
+        k = float(zero_one_test(p[:, component], **zero_one_kw))
+        label = "quasi-periodic" if k < k_tol else "chaotic" if k > k_chaotic else "transient/unknown"
+        return Motion(label, 0, nan, k)
+    if lyap_tol is None:
+        raise ValueError("`lyap_tol` [1/s] is needed with `lyapunov`.")
+    lam = float(lyapunov)
     if not (bool(jnp.all(jnp.isfinite(p))) and math.isfinite(lam)):
         return Motion("transient/unknown", 0, lam, nan)
     if lam > lyap_tol:
         k = float(zero_one_test(p[:, component], **zero_one_kw)) if use_zero_one else nan
         return Motion("chaotic", 0, lam, k)
-    n = int(period_n(p, rtol, n_max=n_max))
+    n = int(period_n(p, rtol, n_max=n_max, atol=atol))
     if n > 0:
         return Motion(f"period-{n}", n, lam, nan)
     if abs(lam) <= lyap_tol:

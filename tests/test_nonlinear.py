@@ -161,3 +161,25 @@ def test_argument_errors():
                                   renormalise_every=2)
     with pytest.raises(ValueError, match="shape"):
         largest_lyapunov_exponent(system, jnp.zeros(3), h=0.1, steps_per_period=8, n_periods=4)
+
+
+def test_classify_without_lyapunov_uses_period_and_zero_one():
+    """`classify_motion(points, None)`: period-n from the points, otherwise the 0–1 test alone
+    (logistic map at r = 4: chaotic, K → 1; a rotation by the golden mean: quasi-periodic, K → 0;
+    Gottwald & Melbourne 2004)."""
+    k = np.arange(600)
+    p2 = np.where(k % 2 == 0, 1.0, -0.5)
+    m = classify_motion(p2, None)
+    assert (m.label, m.n) == ("period-2", 2) and math.isnan(m.lyapunov)
+    x = np.empty(600)
+    x[0] = 0.3
+    for i in range(599):
+        x[i + 1] = 4.0 * x[i] * (1.0 - x[i])
+    m = classify_motion(x, None)
+    assert m.label == "chaotic" and m.k01 > 0.9
+    golden = 0.5 * (math.sqrt(5.0) - 1.0)
+    m = classify_motion(np.cos(2 * math.pi * golden * k), None)
+    assert m.label == "quasi-periodic" and m.k01 < 0.2
+    assert classify_motion(x[:10], None).label == "transient/unknown"  # too few points for the 0–1 test
+    with pytest.raises(ValueError, match="lyap_tol"):
+        classify_motion(x, 0.1)

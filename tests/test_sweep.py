@@ -14,7 +14,7 @@ jax.config.update("jax_enable_x64", True)
 import gearjax.network as nw  # noqa: E402
 from gearjax.mesh_forms import HarmonicStiffness  # noqa: E402
 from gearjax.solve import fixed_step_count, simulate  # noqa: E402
-from gearjax.sweep import SweepResult, continuation, sweep  # noqa: E402
+from gearjax.sweep import SweepResult, continuation, grid_step_count, sweep  # noqa: E402
 
 K = 2.0e8
 R1, R2 = 0.03, 0.05
@@ -46,7 +46,7 @@ def pair():
 
 def test_sweep_equals_loop_buckets_and_chunks(pair):
     vals = np.array([2.0, 1.0, 2.5]) * F0  # fixed_step_count: 16, 25, 16 → two buckets
-    res = sweep(pair, freq, vals, progress=False, **COMMON)
+    res = sweep(pair, freq, vals, progress=False, step_grid=None, **COMMON)
     assert isinstance(res, SweepResult) and res.failed.size == 0 and np.all(np.asarray(res.status) == 0)
     assert res.q.shape == (3, 4, 2) and res.poincare("mesh_force").shape == (3, 4)
     expect_spp = []
@@ -67,7 +67,7 @@ def test_sweep_equals_loop_buckets_and_chunks(pair):
     np.testing.assert_array_equal(np.asarray(res.poincare("q", "p.u")), np.asarray(res.q[:, :, 0]))
     # chunking (one lane per call) gives the same results: integers exactly, floats to rounding
     # (XLA vectorises a batch of 1 and of 2 differently: ≤ 1 ulp seen)
-    res1 = sweep(pair, freq, vals, chunk_size=1, progress=False, **COMMON)
+    res1 = sweep(pair, freq, vals, chunk_size=1, progress=False, step_grid=None, **COMMON)
     for name in ("status", "num_steps", "steps_per_period"):
         np.testing.assert_array_equal(np.asarray(getattr(res1, name)), np.asarray(getattr(res, name)))
     for name in ("q", "qdot", "mesh_force", "q_end"):
@@ -151,3 +151,41 @@ def test_adaptive_sweep_of_two_leaves_matches_loop(pair):
         ri = simulate(eqx.tree_at(where, pair, (jnp.array([f]), jnp.array([k]))), **kw)
         np.testing.assert_allclose(np.asarray(res.ts[i]), np.asarray(ri.ts), rtol=1e-14)
         assert np.max(np.abs(np.asarray(res.q[i]) - np.asarray(ri.q))) <= 1e-9 * np.max(np.abs(np.asarray(ri.q)))
+
+
+def test_step_grid_rounds_up_and_merges_buckets(pair):
+    """The default grid (4 points per doubling) rounds each stability count up to ⌈2^(k/4)⌉:
+    fewer buckets, every lane at ≥ its own count, and each lane equal to `simulate` at the
+    rounded count."""
+    assert [grid_step_count(s, 4) for s in (16, 17, 18, 20, 21, 25, 27, 28, 33, 64)] == \
+        [16, 20, 20, 20, 23, 27, 27, 32, 39, 64]
+    assert grid_step_count(25, 4, n_per_period=4) == 28 and grid_step_count(25, None, 4) == 28
+    for s in range(1, 400):  # closed form: smallest ⌈2^(k/4)⌉ ≥ s, and below 2^(1/4)·s + 1
+        g = grid_step_count(s, 4)
+        assert s <= g < 2 ** 0.25 * s + 1 and any(math.ceil(2 ** (k / 4) - 1e-9) == g for k in range(40))
+    with pytest.raises(ValueError, match="step_grid"):
+        grid_step_count(20, 0)
+    vals = np.array([1.3, 1.25, 1.2]) * F0  # exact counts 19, 20, 21 → grid 20, 20, 23
+    exact = [fixed_step_count(eqx.tree_at(freq, pair, jnp.array([f]))) for f in vals]
+    assert exact == [19, 20, 21]
+    res = sweep(pair, freq, vals, progress=False, **COMMON)
+    assert np.asarray(res.steps_per_period).tolist() == [20, 20, 23]
+    for i, f in enumerate(vals):
+        ri = simulate(eqx.tree_at(freq, pair, jnp.array([f])), method="fixed",
+                      steps_per_period=int(res.steps_per_period[i]), **COMMON)
+        b = np.asarray(ri.q)
+        assert np.max(np.abs(np.asarray(res.q[i]) - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+def test_per_leaf_tuple_values(pair):
+    """`values` as a tuple of per-leaf arrays (S, *leaf.shape) equals the (S, k) column form."""
+    where = lambda m: (m.mesh_frequency, m.meshes.k_mean)  # noqa: E731
+    vals = np.array([[F0, K], [F0, 1.1 * K]])  # one bucket: one compilation shared by both calls
+    a = sweep(pair, where, vals, progress=False, **COMMON)
+    b = sweep(pair, where, (vals[:, :1], vals[:, 1]), progress=False, **COMMON)
+    np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
+    assert isinstance(b.values, tuple) and b.values[0].shape == (2, 1)
+    with pytest.raises(ValueError, match="one array per selected leaf"):
+        sweep(pair, where, (vals[:, 0],), **COMMON)
+    with pytest.raises(ValueError, match=r"values\[1\]"):
+        sweep(pair, where, (vals[:, 0], vals[:1, 1]), **COMMON)
