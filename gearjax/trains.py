@@ -129,7 +129,7 @@ def load_train(source: str | Path, *, speed_rpm: float | None = None, **options)
     elif kind == "ravigneaux":
         from . import compound
 
-        model, info = compound.load_ravigneaux_preset(path, **options)
+        model, info = compound.load_ravigneaux_preset(path, speed_rpm=speed_rpm, **options)
     else:
         from . import micro
 
