@@ -606,6 +606,28 @@ def _member_from_table(tbl: Mapping, where: str) -> Member:
     return Member(**kw)
 
 
+def check_planets_fit(orbit_radius: float, planet_radius: float, n_planets: int, *, planet_angles=None,
+                      what: str = "base") -> None:
+    """ValueError when neighbouring planets overlap: two planets of radius r_p on the planet-centre
+    circle r_c a central angle Δψ apart are 2 r_c sin(Δψ/2) apart, which must exceed 2 r_p (the
+    neighbour condition, e.g. Müller, *Epicyclic Drive Trains*, 1982; with base radii — a lumped
+    file has no tip radii — it is a necessary condition, the tip circles being larger still)."""
+    if n_planets < 2 or not (orbit_radius > 0 and planet_radius > 0):
+        return
+    if planet_angles is not None and is_concrete(planet_angles):
+        psi = np.sort(np.mod(np.asarray(planet_angles, dtype=float), 2 * math.pi))
+        gap = float(np.min(np.diff(np.concatenate([psi, psi[:1] + 2 * math.pi]))))
+    else:
+        gap = 2 * math.pi / n_planets
+    spacing = 2 * orbit_radius * math.sin(0.5 * min(gap, math.pi))
+    if spacing <= 2 * planet_radius:
+        n_max = int(math.pi / math.asin(min(planet_radius / orbit_radius, 1.0)) - 1e-9) if planet_radius < orbit_radius else 1
+        raise ValueError(
+            f"planets overlap: {n_planets} planets of {what} radius {planet_radius * 1e3:.4g} mm on the planet-centre "
+            f"radius {orbit_radius * 1e3:.4g} mm are {spacing * 1e3:.4g} mm apart (< {2 * planet_radius * 1e3:.4g} mm); "
+            f"at most {n_max} equally spaced planets fit")
+
+
 def lumped_stage_from_table(cfg: Mapping, *, n_planets: int | None = None, **overrides):
     """(model, StageInfo) from a parsed lumped-stage TOML table.
 
@@ -622,15 +644,19 @@ def lumped_stage_from_table(cfg: Mapping, *, n_planets: int | None = None, **ove
 
     Keyword `overrides` go to :func:`planetary_stage` (they win over the file).
     """
+    from . import schema
+
+    schema.validate(cfg, "lumped-stage")  # every key, type and range before any computation
     st = dict(cfg.get("stage", {}))
     mesh = cfg.get("mesh", {})
-    for sec in ("sun", "ring", "carrier", "planet"):
-        if sec not in cfg:
-            raise ValueError(f"Preset: missing table [{sec}].")
     members = {sec: _member_from_table(cfg[sec], sec) for sec in ("sun", "ring", "carrier", "planet")}
     _check_planet_torsion(members["planet"], "Preset [planet]",
                           ("torsional_stiffness_N_per_m", "torsional_damping_N_s_per_m"))
     N = n_planets if n_planets is not None else int(st.get("n_planets", 3))
+    if isinstance(N, bool) or int(N) != N or not 1 <= N <= schema.MAX_PLANETS:
+        raise ValueError(f"`n_planets` must be an integer in [1, {schema.MAX_PLANETS}], got {N!r}.")
+    check_planets_fit(float(members["carrier"].base_radius), float(members["planet"].base_radius), int(N),
+                      planet_angles=overrides.get("planet_angles"))
     kw: dict[str, Any] = dict(
         n_planets=N,
         sun_mesh_stiffness=_num(mesh, "sun_planet_stiffness_N_per_m", "mesh"),

@@ -1,8 +1,13 @@
 """TOML configuration files and presets → gearjax objects.
 
 Keys are SI unless their name says otherwise (``module_mm``, ``pressure_angle_deg``,
-``face_width_mm``, ``bore_diameter_mm``). Every user error raises :class:`ConfigError` (a
-``ValueError``) whose message names the offending key; the CLI prints it as one line.
+``face_width_mm``, ``bore_diameter_mm``). Every file read by :func:`load_toml` (and every preset)
+is checked against the one schema of :mod:`gearjax.schema` before any computation: unknown keys
+and tables (with the nearest valid key), wrong types, non-integer counts and out-of-range values
+raise :class:`ConfigError` (a ``ValueError``) naming the key path; the CLI prints it as one line
+and ``gearjax validate FILE`` lists every problem. The reference of every key is
+``docs/config.md``. Physical plausibility: :func:`warn_mesh_frequency_validity` (mesh frequency
+against the first tooth-bending natural frequency).
 
 Pair file (``gearjax stiffness PAIR.toml``)::
 
@@ -51,27 +56,51 @@ def preset_path(name: str) -> Path:
     return path
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; ConfigError on a missing file or a syntax error."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file without the schema check; ConfigError on a missing file, a directory,
+    an unreadable file or a syntax error (one line, naming the file and the TOML error)."""
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, not a TOML file")
     if not p.is_file():
         raise ConfigError(f"config file not found: {p}")
     try:
         with p.open("rb") as fh:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+        raise ConfigError(f"{p}: invalid TOML: {' '.join(str(exc).split())}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read the file ({exc})") from None
 
 
-def load_preset(name: str) -> dict[str, Any]:
-    return load_toml(preset_path(name))
+def load_toml(path: str | Path, *, strict: bool = True) -> dict[str, Any]:
+    """Read a gearbox file and check it against :mod:`gearjax.schema` (`strict`): unknown keys or
+    tables, wrong types, non-integer counts and out-of-range values raise ConfigError naming the
+    key path (the first problem; ``gearjax validate FILE`` lists all)."""
+    cfg = read_toml(path)
+    if strict:
+        from . import schema
+
+        schema.validate(cfg, source=path)
+    return cfg
 
 
-def load_preset_or_file(path_or_name: str | Path) -> dict[str, Any]:
-    """A TOML path (anything with a suffix) or a shipped preset name → the parsed file
-    (ConfigError, a ValueError, naming the file or the known presets)."""
+def load_preset(name: str, *, strict: bool = True) -> dict[str, Any]:
+    return load_toml(preset_path(name), strict=strict)
+
+
+def load_preset_or_file(path_or_name: str | Path, *, strict: bool = True) -> dict[str, Any]:
+    """A TOML path (anything with a suffix) or a shipped preset name → the parsed, checked file
+    (ConfigError, a ValueError, naming the file, the key path or the known presets)."""
     p = Path(path_or_name)
-    return load_toml(p) if p.suffix else load_preset(str(path_or_name))
+    return load_toml(p, strict=strict) if p.suffix else load_preset(str(path_or_name), strict=strict)
+
+
+def _checked(cfg: dict[str, Any], kind: str | None = None) -> None:
+    """Schema check of a parsed config (also for dicts built in code, not read from a file)."""
+    from . import schema
+
+    schema.validate(cfg, kind)
 
 
 def _get(table: dict, key: str, where: str, default: Any = ...):
@@ -155,6 +184,7 @@ def pair_from_config(cfg: dict[str, Any]):
     """``[pair]`` (+ optional ``[material]``) → ``(GearPair, Material)``, checked."""
     from . import geometry
 
+    _checked(cfg, "pair")
     table = _get(cfg, "pair", "")
     if not isinstance(table, dict):
         raise ConfigError("`pair` must be a table")
@@ -192,7 +222,16 @@ def pair_from_config(cfg: dict[str, Any]):
 
 
 def stage_table(cfg: dict[str, Any], stage: str) -> dict[str, Any]:
+    """The ``[[stage]]`` table named `stage` of a geometric system (ConfigError naming the known
+    stages, or saying that the file has no tooth geometry)."""
     stages = cfg.get("stage", [])
+    if isinstance(stages, dict):
+        raise ConfigError("this file is a lumped stage (masses and stiffnesses, no tooth geometry): `--stage` and "
+                          "`stiffness --preset` need a geometric system with [[stage]] tables, e.g. ngw3-sugar-mill")
+    if not isinstance(stages, list) or not stages:
+        name = cfg.get("system", {}).get("name", "this file") if isinstance(cfg.get("system"), dict) else "this file"
+        raise ConfigError(f"{name} has no geometric [[stage]] tables: `--stage` applies to multi-stage systems "
+                          "such as ngw3-sugar-mill or micro3")
     names = [str(s.get("name")) for s in stages]
     if stage not in names:
         raise ConfigError(f"unknown stage {stage!r}; this system has stages: {', '.join(names) or 'none'}")
@@ -202,6 +241,7 @@ def stage_table(cfg: dict[str, Any], stage: str) -> dict[str, Any]:
 def stage_gears(cfg: dict[str, Any], stage: str) -> dict[str, Any]:
     """Sun, planet and ring :class:`Gear` of geometric stage ``stage`` of a system config."""
     st = stage_table(cfg, stage)
+    _checked(cfg)
     where = f"stage.{stage}"
     m = _number(_get(st, "module_mm", where), f"{where}.module_mm") * 1e-3
     alpha = math.radians(_number(_get(st, "pressure_angle_deg", where, 20.0), f"{where}.pressure_angle_deg"))
@@ -213,7 +253,8 @@ def stage_gears(cfg: dict[str, Any], stage: str) -> dict[str, Any]:
         w = widths[member] if isinstance(widths, dict) else widths
         out[member] = make_gear(
             teeth=z, module_m=m, pressure_angle_rad=alpha,
-            profile_shift=_number(shifts.get(member, 0.0), f"{where}.profile_shift.{member}"),
+            profile_shift=_number(shifts.get(member, 0.0) if isinstance(shifts, dict) else shifts,
+                                  f"{where}.profile_shift.{member}"),
             face_width_m=_number(w, f"{where}.face_width_mm.{member}") * 1e-3,
             internal=member == "ring",
             bore_radius_m=None if member not in bores else 0.5e-3 * float(bores[member]),
@@ -290,6 +331,13 @@ def stage_model_from_config(cfg: dict[str, Any], *, stage: str | None = None, n_
 
     if n_planets is not None and (isinstance(n_planets, bool) or int(n_planets) != n_planets or n_planets < 1):
         raise ConfigError(f"`--planets` must be a positive integer, got {n_planets!r}")
+    if n_planets is not None and n_planets > schema_max_planets():
+        raise ConfigError(f"`--planets` = {n_planets} is out of range: at most {schema_max_planets()} planets "
+                          "(a resource limit; real stages have 2–12)")
+    if speed_rpm is not None:
+        rpm = _number(speed_rpm, "--speed-rpm")
+        if not 0 < rpm <= 1e6:
+            raise ConfigError(f"`--speed-rpm` = {rpm:g} is out of range: must lie in (0, 1e6] rpm")
     st = cfg.get("stage")
     if isinstance(st, dict):
         if speed_rpm is not None:
@@ -299,6 +347,11 @@ def stage_model_from_config(cfg: dict[str, Any], *, stage: str | None = None, n_
         raise ConfigError("config has no `[stage]` table or `[[stage]]` list")
     name = stage if stage is not None else str(st[0].get("name"))
     g = stage_gears(cfg, name)
+    material = material_from_config(cfg)
+    warn_mesh_frequency_validity(
+        stage_mesh_frequency(g, stage_operating_point(cfg, name, speed_rpm)["sun_speed_rad_s"]),
+        g["module"], youngs_modulus=material.youngs_modulus, density=density_from_config(cfg),
+        where=f"stage {name}")
     op = stage_operating_point(cfg, name, speed_rpm)
     overrides.setdefault("input_speed", op["sun_speed_rad_s"])
     overrides.setdefault("input_torque", op["sun_torque_N_m"])
@@ -310,3 +363,62 @@ def stage_model_from_config(cfg: dict[str, Any], *, stage: str | None = None, n_
         profile_shift=(float(g["sun"].profile_shift), float(g["planet"].profile_shift), float(g["ring"].profile_shift)),
         density=density_from_config(cfg), material=material_from_config(cfg), **overrides,
     )
+
+
+def schema_max_planets() -> int:
+    from .schema import MAX_PLANETS
+
+    return MAX_PLANETS
+
+
+# ------------------------------------------------------------------------- physical plausibility
+#: The lumped model holds while the mesh frequency stays below this fraction of the first
+#: tooth-bending natural frequency (see :func:`warn_mesh_frequency_validity`).
+MESH_FREQUENCY_FRACTION = 1.0 / 3.0
+
+
+def stage_mesh_frequency(gears: dict[str, Any], sun_speed_rad_s: float) -> float:
+    """Mesh frequency f_m = Z_s |ω_s − ω_c| / 2π [Hz] of an NGW stage with the ring fixed
+    (ω_c = ω_s Z_s/(Z_s + Z_r), Willis)."""
+    zs, zr = gears["sun"].teeth, gears["ring"].teeth
+    return zs * abs(sun_speed_rad_s) * zr / (zs + zr) / (2.0 * math.pi)
+
+
+def tooth_bending_frequency(module_m: float, *, youngs_modulus: float = 2.06e11, density: float = 7850.0) -> float:
+    """First bending natural frequency [Hz] of one tooth, estimated as a clamped–free Euler–Bernoulli
+    beam (Timoshenko, *Vibration Problems in Engineering*, 1955, the cantilever eigenvalue
+    β₁L = 1.8751): f₁ = (β₁²/2π) √(E I/(ρ A L⁴)) with a rectangular section of the tooth thickness at
+    the reference circle t = π m/2 and the whole depth L = 2.25 m (ISO 53 basic rack), i.e.
+    f₁ = (1.8751²/2π) (t/L²) √(E/(12 ρ)). An order-of-magnitude estimate (≈ 37 kHz for a 7 mm steel
+    tooth, ∝ 1/m): a real tooth is tapered and short (stiffer, higher f₁; shear and rotary inertia
+    lower it)."""
+    t, length = math.pi * module_m / 2.0, 2.25 * module_m
+    return 1.8751**2 / (2.0 * math.pi) * t / length**2 * math.sqrt(youngs_modulus / (12.0 * density))
+
+
+def warn_mesh_frequency_validity(f_mesh: float, module_m: float, *, youngs_modulus: float = 2.06e11,
+                                 density: float = 7850.0, where: str = "") -> bool:
+    """Warn (UserWarning, one line) when the mesh frequency exceeds :data:`MESH_FREQUENCY_FRACTION`
+    of :func:`tooth_bending_frequency`; returns True when it warned.
+
+    The lumped model treats each tooth pair as a massless spring. A spring-mass element driven at
+    r = f/f₁ of its own natural frequency responds quasi-statically within the undamped single-dof
+    amplification 1/(1 − r²) − 1, ≤ 12.5 % for r ≤ 1/3; above that the teeth's own inertia (which the
+    model leaves out) changes the mesh force."""
+    import warnings
+
+    f1 = tooth_bending_frequency(module_m, youngs_modulus=youngs_modulus, density=density)
+    if f_mesh > MESH_FREQUENCY_FRACTION * f1:
+        warnings.warn(
+            f"{where + ': ' if where else ''}mesh frequency {_hz(f_mesh)} exceeds 1/3 of the first tooth-bending "
+            f"natural frequency ≈ {_hz(f1)} (module {module_m * 1e3:.3g} mm): the lumped mesh-spring model "
+            "(massless teeth) is not valid there; lower the speed", UserWarning, stacklevel=2)
+        return True
+    return False
+
+
+def _hz(f: float) -> str:
+    for scale, unit in ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz")):
+        if abs(f) >= scale:
+            return f"{f / scale:.4g} {unit}"
+    return f"{f:.4g} Hz"

@@ -1,4 +1,10 @@
-"""Matplotlib figures (Agg backend; every function writes a PNG and returns its path)."""
+"""Matplotlib figures (Agg backend; every function writes a PNG and returns its path).
+
+Conventions: labels carry units; titles say what is plotted in physics terms and cite the
+paper of the quantity by author and year; legends sit outside the axes so they never cover data;
+traces that would lie on top of each other (equal planets, one mesh family against another) get
+one panel each (:func:`panels_figure`).
+"""
 
 from __future__ import annotations
 
@@ -7,39 +13,48 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 
 def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
 
 
+def _legend_outside(ax, **kw) -> None:
+    """A legend to the right of the axes (never over the data)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize=7, frameon=False, **kw)
+
+
 def mesh_stiffness_figure(report: dict, path, title: str | None = None) -> Path:
-    """k(θ) over one mesh period with its mean and the ISO 6336 c_γ·b line."""
+    """k(θ) over one mesh period with its mean and the ISO 6336-1 c_γ·b line."""
     theta = np.asarray(report["samples"]["theta_rad"])
     k = np.asarray(report["samples"]["k_N_per_m"])
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    ax.plot(np.degrees(theta), k / 1e9, lw=1.5, label="energy method k(θ)")
-    ax.axhline(report["mean_N_per_m"] / 1e9, color="k", ls="--", lw=1, label="mean")
-    ax.axhline(report["iso6336_c_gamma_N_per_m"] / 1e9, color="C3", ls=":", lw=1.5, label="ISO 6336 c_γ·b")
+    fig, ax = plt.subplots(figsize=(7.4, 3.6))
+    ax.plot(np.degrees(theta), k / 1e9, lw=1.5, label="potential-energy method k(θ)")
+    ax.axhline(report["mean_N_per_m"] / 1e9, color="k", ls="--", lw=1, label="mean of k(θ)")
+    ax.axhline(report["iso6336_c_gamma_N_per_m"] / 1e9, color="C3", ls=":", lw=1.5, label="ISO 6336-1 c_γ·b")
     ax.set_xlabel("driving-gear rotation θ [deg]")
-    ax.set_ylabel("mesh stiffness [GN/m]")
-    ax.set_title(title or f"z = {report['teeth'][0]}/{report['teeth'][1]}, ε = {report['contact_ratio']:.3f}")
+    ax.set_ylabel("mesh stiffness k [GN/m]")
+    ax.set_title(title or (f"Mesh stiffness over one mesh period, z = {report['teeth'][0]}/{report['teeth'][1]}, "
+                           f"ε_α = {report['contact_ratio']:.3f}\n(Yang & Lin 1987, Tian 2004, fillet foundation "
+                           "Sainsot et al. 2004)"), fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend_outside(ax)
     return _save(fig, path)
 
 
 def curves_figure(curves: dict[str, tuple], path, *, xlabel: str, ylabel: str, title: str = "",
                   yscale: float = 1.0, xlim: tuple | None = None) -> Path:
-    """Several labelled curves {label: (x, y)} on one axis (y divided by ``yscale``)."""
-    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    """Several labelled curves {label: (x, y)} on one axis (y divided by ``yscale``); legend outside."""
+    fig, ax = plt.subplots(figsize=(7.4, 3.8))
     for label, (x, y) in curves.items():
         ax.plot(np.asarray(x), np.asarray(y) / yscale, lw=1.4, label=label)
     ax.set_xlabel(xlabel)
@@ -47,16 +62,38 @@ def curves_figure(curves: dict[str, tuple], path, *, xlabel: str, ylabel: str, t
     if xlim is not None:
         ax.set_xlim(*xlim)
     if title:
-        ax.set_title(title)
+        ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    _legend_outside(ax)
     return _save(fig, path)
 
 
-def grouped_bars_figure(groups: dict[str, "np.ndarray"], path, *, xlabel: str, ylabel: str, title: str = "",
+def panels_figure(panels: list[tuple[str, dict[str, tuple]]], path, *, xlabel: str, ylabel: str,
+                  title: str = "", yscale: float = 1.0, xlim: tuple | None = None, sharey: bool = False) -> Path:
+    """One panel per group [(panel title, {label: (x, y)})], stacked with a shared x axis, so
+    traces that would overlap (equal planets, sun and ring meshes) stay readable."""
+    n = max(len(panels), 1)
+    fig, axes = plt.subplots(n, 1, figsize=(7.4, 1.3 + 1.6 * n), sharex=True, sharey=sharey, squeeze=False)
+    for ax, (name, curves) in zip(axes[:, 0], panels):
+        for label, (x, y) in curves.items():
+            ax.plot(np.asarray(x), np.asarray(y) / yscale, lw=1.2, label=label)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.set_title(name, fontsize=8, loc="left")
+        ax.grid(alpha=0.3)
+        if xlim is not None:
+            ax.set_xlim(*xlim)
+        _legend_outside(ax)
+    axes[-1, 0].set_xlabel(xlabel)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def grouped_bars_figure(groups: dict[str, np.ndarray], path, *, xlabel: str, ylabel: str, title: str = "",
                         reference: float | None = None) -> Path:
     """Grouped bars: {label: values per category}; categories numbered from 1 on the x axis."""
-    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    fig, ax = plt.subplots(figsize=(7.4, 3.8))
     width = 0.8 / max(len(groups), 1)
     n_cat = max(len(v) for v in groups.values())
     for i, (label, values) in enumerate(groups.items()):
@@ -67,6 +104,22 @@ def grouped_bars_figure(groups: dict[str, "np.ndarray"], path, *, xlabel: str, y
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title)
-    ax.legend(fontsize=7)
+        ax.set_title(title, fontsize=9)
+    _legend_outside(ax)
+    return _save(fig, path)
+
+
+def modes_figure(frequencies_hz, types, path, *, title: str = "") -> Path:
+    """Natural frequencies as stems, one row per mode type (Lin & Parker 1999 classification)."""
+    f = np.asarray(frequencies_hz, dtype=float)
+    kinds = [k for k in dict.fromkeys(types)]
+    fig, ax = plt.subplots(figsize=(7.4, 1.2 + 0.5 * len(kinds)))
+    for row, kind in enumerate(kinds):
+        sel = np.array([t == kind for t in types])
+        ax.vlines(f[sel], row - 0.35, row + 0.35, color=f"C{row}", lw=2)
+    ax.set_yticks(range(len(kinds)), kinds)
+    ax.set_ylim(-0.6, len(kinds) - 0.4)
+    ax.set_xlabel("natural frequency [Hz]")
+    ax.set_title(title or "Natural frequencies by mode type (Lin & Parker 1999)", fontsize=9)
+    ax.grid(alpha=0.3, axis="x")
     return _save(fig, path)

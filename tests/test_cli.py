@@ -60,11 +60,16 @@ def test_stiffness_json_contract(capsys, pair_file):
 
 
 def test_stiffness_table_and_plot(capsys, pair_file, tmp_path):
-    png = tmp_path / "k.png"
-    rc, out, err = _run(capsys, ["stiffness", str(pair_file), "--plot", str(png)])
+    out_dir = tmp_path / "k"
+    rc, out, err = _run(capsys, ["stiffness", str(pair_file), "--samples", "64", "--out", str(out_dir), "--plot"])
     assert rc == 0, err
     assert "contact ratio" in out and "ISO 6336" in out
-    assert png.stat().st_size > 1000
+    assert (out_dir / "mesh_stiffness.png").stat().st_size > 1000
+    rep = json.loads((out_dir / "stiffness.json").read_text())
+    assert len(rep["samples"]["k_N_per_m"]) == 64
+    # --plot without --out, and the old `--plot FILE.png`, are one-line errors
+    rc, out, err = _run(capsys, ["stiffness", str(pair_file), "--plot"])
+    assert rc == 2 and "--out" in err and len(err.strip().splitlines()) == 1
 
 
 def test_stiffness_preset_stage(capsys):

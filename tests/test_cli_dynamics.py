@@ -43,9 +43,14 @@ def test_simulate_writes_results(capsys, tmp_path):
     out_dir = tmp_path / "sim"
     rc, out, err = _run(capsys, ["simulate", "--preset", "ngw3-sugar-mill", "--stage", "I", "--periods", "4",
                                  "--transient", "30", "--samples", "16", "--pin-error-um", "1:10", "--out",
-                                 str(out_dir), "--json"])
+                                 str(out_dir), "--plot"])
     assert rc == 0, err
-    summary = json.loads(out)
+    summary = json.loads((out_dir / "simulation.json").read_text())["summary"]
+    # the text states the operating point: input speed, torque (P/ω = 600 kW at 1200 rpm) and mesh frequency
+    first = out.splitlines()[0]
+    assert "input speed 1200 rpm" in first and "input torque 4774.65 N m" in first, out
+    f_mesh = 25 * (1200 / 60) * 113 / 138  # Z_s |n_s − n_c| with n_c = n_s Z_s/(Z_s + Z_r)
+    assert summary["mesh_frequency_hz"] == pytest.approx(f_mesh, rel=1e-12) and f"{f_mesh:.6g} Hz" in first
     for key in ("load_sharing_max", "load_sharing_mean", "per_planet_load_share"):
         assert key in summary
     shares = np.asarray(summary["per_planet_load_share"])

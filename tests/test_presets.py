@@ -1,4 +1,4 @@
-"""Seed S1 Table 1 preset: kinematic consistency checks (independent of the geometry code)."""
+"""Sugar-mill reducer preset (Sun, Wu, Yan & Zhao, Table 1): kinematic consistency checks (independent of the geometry code)."""
 
 import math
 

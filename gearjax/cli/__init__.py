@@ -1,56 +1,93 @@
 """The ``gearjax`` command line.
 
-Subcommands: ``stiffness`` (mesh stiffness of a pair or of a preset stage), ``modes`` (natural
-frequencies), ``simulate`` (steady-state dynamics and load sharing), ``presets`` (list presets).
-User errors (missing key, bad value, bad geometry) print one line on stderr and exit with 2.
+Subcommands: ``presets`` (list the shipped presets, ``--show NAME`` prints one as a template),
+``validate`` (every problem of a gearbox file with its key path), ``stiffness`` (mesh stiffness of
+a pair or of a preset stage), ``modes`` (natural frequencies), ``simulate`` (steady-state dynamics
+and load sharing), and — where those modules are installed — ``sweep``, ``bifurcation``
+(:mod:`gearjax.cli.sweep`) and ``optimise`` (:mod:`gearjax.cli.optimise`).
+
+Every subcommand takes ``--out DIR`` (checked before the run), ``--json``, ``--plot`` (figures
+into DIR) and ``--quiet``. User errors — a bad flag, a missing file, an unknown key, a value out
+of range, an impossible geometry — print one line ``gearjax: error: ...`` on stderr and exit with
+2; model warnings print one line each (``gearjax: warning: ...``).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import os
 import sys
+import tomllib
 import warnings
 
 from .. import __version__
 from .common import UserError, _json_default, _json_text, _print_json  # noqa: F401  (public helpers)
-from .presets import cmd_presets
+from .presets import cmd_presets  # noqa: F401  (public: the presets subcommand)
 from .stiffness import cmd_stiffness, stiffness_report  # noqa: F401  (stiffness_report is used by examples)
 
+#: Subcommand modules written separately; each provides ``add_subcommands(sub)``. A module that is
+#: not installed yet is skipped (only a ModuleNotFoundError for exactly that module).
+OPTIONAL_MODULES = ("gearjax.cli.sweep", "gearjax.cli.optimise")
+
+
+class CLIParser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``gearjax: error: MESSAGE (see `gearjax CMD --help`)``, exit 2.
+    Flags must be spelt out (no abbreviations: ``--planet`` is not silently ``--planets``)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"gearjax: error: {' '.join(message.split())} (see `{self.prog} --help`)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CLIParser(
         prog="gearjax", description="Differentiable planetary gear dynamics (JAX).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  gearjax presets\n  gearjax presets --show ngw3-sugar-mill > my-gearbox.toml\n"
+               "  gearjax validate my-gearbox.toml\n  gearjax simulate --preset ngw3-sugar-mill --stage I --out run1\n",
     )
     parser.add_argument("--version", action="version", version=f"gearjax {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
-    p = sub.add_parser("stiffness", help="time-varying mesh stiffness of a gear pair (energy method + ISO 6336)")
-    p.add_argument("file", nargs="?", help="PAIR.toml (see gearjax.config)")
-    p.add_argument("--preset", help="preset system name (see `gearjax presets`)")
-    p.add_argument("--stage", help="stage name of the preset, e.g. I")
-    p.add_argument("--mesh", choices=["sun-planet", "ring-planet"], help="which mesh of the stage")
-    p.add_argument("--samples", type=int, default=400, help="samples over one mesh period (default 400)")
-    p.add_argument("--no-foundation", action="store_true",
-                   help="leave out the fillet-foundation compliance (Yang & Lin / Tian model, for comparisons)")
-    p.add_argument("--json", action="store_true", help="print one JSON object (indented)")
-    p.add_argument("--no-samples", action="store_true",
-                   help="with --json, leave the sampled curve k(theta) out (statistics still use --samples points)")
-    p.add_argument("--plot", metavar="FILE.png", help="draw k(theta) to FILE.png")
-    p.set_defaults(func=cmd_stiffness)
-
-    p = sub.add_parser("presets", help="list the shipped preset systems")
-    p.set_defaults(func=cmd_presets)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CLIParser)
 
     from . import dynamics as cli_dynamics
+    from . import presets as cli_presets
+    from . import stiffness as cli_stiffness
+    from . import validate as cli_validate
 
+    cli_presets.add_subcommands(sub)
+    cli_validate.add_subcommands(sub)
+    cli_stiffness.add_subcommands(sub)
     cli_dynamics.add_subcommands(sub)
+    for name in OPTIONAL_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.add_subcommands(sub)
     return parser
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    if isinstance(exc, KeyError):
+        return f"missing key {text}" if text else "missing key"
+    if isinstance(exc, FileNotFoundError) and getattr(exc, "filename", None):
+        return f"file not found: {exc.filename}"
+    return text or type(exc).__name__
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, and argparse's one-line errors
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     if not getattr(args, "command", None):
         parser.print_help()
         return 0
@@ -61,13 +98,21 @@ def main(argv: list[str] | None = None) -> int:
         except BrokenPipeError:  # output piped into `head` and the like
             sys.stderr.close()
             return 0
-        except (UserError, ValueError, FileNotFoundError) as exc:
-            msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            print(f"gearjax: error: {msg}", file=sys.stderr)
+        except KeyboardInterrupt:
+            print("gearjax: interrupted", file=sys.stderr)
+            return 130
+        except (UserError, ValueError, KeyError, OSError, tomllib.TOMLDecodeError) as exc:
+            print(f"gearjax: error: {_one_line(exc)}", file=sys.stderr)
             return 2
+        except Exception as exc:  # a bug, not a user error: still one line unless asked for the traceback
+            if os.environ.get("GEARJAX_DEBUG"):
+                raise
+            print(f"gearjax: error: internal error ({type(exc).__name__}: {_one_line(exc)}); "
+                  "set GEARJAX_DEBUG=1 for the traceback and please report it", file=sys.stderr)
+            return 1
     seen = set()
     for w in caught:  # one line per distinct model warning (e.g. a fit used out of its range)
-        text = str(w.message).strip().splitlines()[0]
+        text = " ".join(str(w.message).split())
         if text not in seen and issubclass(w.category, UserWarning):
             seen.add(text)
             print(f"gearjax: warning: {text}", file=sys.stderr)

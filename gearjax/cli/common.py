@@ -1,4 +1,6 @@
-"""Shared pieces of the command line: the user-error type and the JSON writer."""
+"""Shared pieces of the command line: the user-error type, the JSON writer, the output flags
+(``--out DIR``, ``--json``, ``--plot``, ``--quiet``), the output-directory check made before a
+run, bounded integer flags (resource limits) and the progress indicator."""
 
 from __future__ import annotations
 
@@ -98,11 +100,36 @@ def prepare_out_dir(path) -> Path:
     return out
 
 
+def bounded_int(flag: str, value, lo: int, hi: int, why: str = "") -> int:
+    """An integer flag checked against its range (a resource limit): UserError naming the flag."""
+    if value is None:
+        return value
+    if isinstance(value, bool) or int(value) != value or not lo <= value <= hi:
+        raise UserError(f"`{flag}` = {value!r} is out of range: must be an integer in [{lo}, {hi}]"
+                        + (f" ({why})" if why else ""))
+    return int(value)
+
+
+def need_out_for_plot(args) -> None:
+    """``--plot`` writes its figures into ``--out DIR``: refuse it without a directory."""
+    if getattr(args, "plot", False) and not getattr(args, "out", None):
+        raise UserError("`--plot` writes its figures into --out DIR: give --out DIR too")
+
+
+def write_json(path, obj) -> Path:
+    """Write `obj` as indented JSON (numpy arrays as lists)."""
+    import json as _json
+
+    p = Path(path)
+    p.write_text(_json.dumps(obj, indent=2, default=_json_default))
+    return p
+
+
 class Progress:
     """A one-line progress indicator on stderr: ``with Progress("sweep", total=n, quiet=q) as p: p.update()``.
 
-    Silent when `quiet` or when stderr is not a terminal and `total` is tiny; prints elapsed time
-    and an estimate of the time left."""
+    Silent when `quiet`; each update prints the steps done, the elapsed time and an estimate of
+    the time left."""
 
     def __init__(self, label: str, total: int, *, quiet: bool = False):
         import sys
@@ -118,9 +145,9 @@ class Progress:
         if self.quiet:
             return
         el = self._time() - self._t0
-        left = el / self.done * (self.total - self.done) if self.done else float("nan")
+        left = f", ~{el / self.done * (self.total - self.done):.0f} s left" if 0 < self.done < self.total else ""
         extra = f"  {note}" if note else ""
-        print(f"gearjax: {self.label}: {self.done}/{self.total}  {el:.1f} s elapsed, ~{left:.0f} s left{extra}",
+        print(f"gearjax: {self.label}: {self.done}/{self.total}  {el:.1f} s elapsed{left}{extra}",
               file=self._stream, flush=True)
 
     def __enter__(self):

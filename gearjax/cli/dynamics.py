@@ -1,25 +1,54 @@
-"""``gearjax modes`` and ``gearjax simulate``: the dynamics subcommands of :mod:`gearjax.cli`."""
+"""``gearjax modes`` and ``gearjax simulate``: the dynamics subcommands of :mod:`gearjax.cli`.
+
+Both take a gearbox file or ``--preset NAME`` (a single stage, a stage of a multi-stage system
+with ``--stage``, or a whole train) and the shared output flags ``--out DIR --json --plot
+--quiet``. Inputs are checked before any computation: the file against :mod:`gearjax.schema`,
+every flag against its range (resource limits, so that nothing hangs), ``--pin-error-um``
+planets against the stage's N; the output directory before the run. Physical plausibility: a
+warning when the mesh frequency leaves the lumped model's range
+(:func:`gearjax.config.warn_mesh_frequency_validity`), a warning when a pin-hole error exceeds
+the backlash plus the static mesh deflection, an error when the errors make a planet's static
+load share negative (the linear mesh law then pulls the teeth: the shares are meaningless).
+"""
 
 from __future__ import annotations
 
-import json
+import math
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
+from .common import UserError, bounded_int
+
+#: Resource limits of `simulate` (each a flag range; the product bounds the saved samples).
+MAX_PERIODS = 10000
+MAX_TRANSIENT = 100000
+MAX_SAMPLES = 1024
+MAX_SAVED = 400_000  # periods × samples: the saved arrays hold this many instants × dofs
+MAX_PIN_ERROR_UM = 1000.0  # 1 mm: a pin-hole *position error*, not a different design
 
 
 def _source(args):
     from .. import config
-    from .common import UserError
 
     if bool(args.config) == bool(args.preset):
         raise UserError("give either CONFIG.toml or --preset NAME (see `gearjax presets`)")
     if args.preset:
         return config.load_preset(args.preset), {"preset": args.preset}
     return config.load_toml(args.config), {"config": str(args.config)}
+
+
+def _stage_planets(cfg, stage) -> int:
+    """The file's planet count of the stage the command builds."""
+    from .. import config
+
+    st = cfg.get("stage")
+    if isinstance(st, dict):
+        return int(st.get("n_planets", 3))
+    return int(config.stage_table(cfg, stage if stage is not None else str(st[0]["name"]))["n_planets"])
 
 
 def _build(args, source=None, **overrides):
@@ -33,7 +62,62 @@ def _build(args, source=None, **overrides):
     return cfg, src, model, info
 
 
-# ------------------------------------------------------------------------------------------ modes
+def _check_common(args) -> None:
+    bounded_int("--planets", args.planets, 1, _max_planets(), "a resource limit; real stages have 2–12")
+    rpm = getattr(args, "speed_rpm", None)
+    if rpm is not None and not (math.isfinite(rpm) and 0 < rpm <= 1e6):
+        raise UserError(f"`--speed-rpm` = {rpm:g} is out of range: must lie in (0, 1e6] rpm")
+
+
+def _max_planets() -> int:
+    from ..schema import MAX_PLANETS
+
+    return MAX_PLANETS
+
+
+def parse_pin_errors(items, n: int) -> np.ndarray:
+    """``--pin-error-um PLANET:MICRONS`` items → (N, 2) (tangential, radial) pin errors [m];
+    PLANET counts from 1 and must lie in 1..N (UserError naming the item otherwise)."""
+    pins = np.zeros((n, 2))
+    for item in items:
+        parts = str(item).split(":")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            planet, value = int(parts[0]), float(parts[1])
+        except ValueError:
+            raise UserError(f"`--pin-error-um` takes PLANET:MICRONS with PLANET in 1..{n}, got {item!r}") from None
+        if not 1 <= planet <= n:
+            raise UserError(f"`--pin-error-um {item}`: planet {planet} is out of range: this stage has N = {n} "
+                            f"planets, numbered 1..{n}")
+        if not (math.isfinite(value) and abs(value) <= MAX_PIN_ERROR_UM):
+            raise UserError(f"`--pin-error-um {item}`: {value!r} µm is out of range: a pin-hole position error "
+                            f"must lie in [-{MAX_PIN_ERROR_UM:g}, {MAX_PIN_ERROR_UM:g}] µm")
+        pins[planet - 1, 0] += value * 1e-6
+    return pins
+
+
+def _solver_settings(args, cfg) -> dict:
+    """--periods/--transient/--samples/--method, else the file's [solver] table, else the defaults;
+    each checked against its range."""
+    from .. import schema
+
+    table = cfg.get("solver", {}) if isinstance(cfg.get("solver"), dict) else {}
+    d = {k.name: k.default for k in schema.SOLVER.keys}
+    pick = lambda flag, key: flag if flag is not None else table.get(key, d[key])
+    s = {
+        "periods": bounded_int("--periods", pick(args.periods, "periods"), 1, MAX_PERIODS),
+        "transient": bounded_int("--transient", pick(args.transient, "transient_periods"), 0, MAX_TRANSIENT),
+        "samples": bounded_int("--samples", pick(args.samples, "samples_per_period"), 4, MAX_SAMPLES,
+                               "samples per mesh period"),
+        "method": pick(args.method, "method"),
+    }
+    if s["periods"] * s["samples"] > MAX_SAVED:
+        raise UserError(f"`--periods` × `--samples` = {s['periods'] * s['samples']} saved instants is over the limit "
+                        f"{MAX_SAVED}: fewer periods or samples per period")
+    return s
+
+
 def _rotating(model) -> bool:
     """True when the model carries rotating-frame terms (gyroscopic G or centripetal K_Ω)."""
     return bool(np.any(np.asarray(model.gyroscopic) != 0) or np.any(np.asarray(model.centripetal) != 0))
@@ -199,21 +283,108 @@ def simulate_train(model, summary, *, periods: int, transient: int, n_per_period
     return res, summary_out
 
 
+
+
+def trains_kind(cfg):
+    from .. import trains
+
+    return trains.train_kind(cfg)
+
+
+# ------------------------------------------------------------------------------- plausibility
+def _input_member(summary) -> str | None:
+    """The member that supplies power (largest T ω > 0) of a whole train."""
+    best, name = 0.0, None
+    for k, t in summary.torques.items():
+        p = t * summary.speeds.get(k, 0.0)
+        if p > best:
+            best, name = p, k
+    return name
+
+
+def _material_of(cfg) -> tuple[float, float]:
+    from .. import config
+
+    mat = cfg.get("material")
+    if isinstance(mat, dict):
+        return config.material_from_config(cfg).youngs_modulus, config.density_from_config(cfg)
+    return config.DEFAULT_MATERIAL["youngs_modulus_Pa"], config.DEFAULT_MATERIAL["density_kg_per_m3"]
+
+
+def _train_frequency_check(cfg, summary) -> None:
+    """The mesh-frequency validity warning for each mesh group of a whole train."""
+    from .. import config
+
+    e, rho = _material_of(cfg)
+    stages = cfg.get("stage")
+    modules = {}
+    if isinstance(stages, list):
+        modules = {str(s["name"]): 1e-3 * s["module_mm"] for s in stages}
+    elif isinstance(cfg.get("gears"), dict) and "module_mm" in cfg["gears"]:
+        modules = {"": 1e-3 * cfg["gears"]["module_mm"]}
+    if not modules:
+        return
+    for group, f in summary.group_frequency.items():
+        m = modules.get(group.split(".")[0], max(modules.values()))
+        if config.warn_mesh_frequency_validity(f, m, youngs_modulus=e, density=rho, where=f"mesh group {group}"):
+            return  # one line is enough: the fastest group warned
+
+
+def _check_pin_errors(model, info, pins, st_res, st_ls) -> None:
+    """Errors against the backlash plus the static mesh deflection, on the quasi-static solution
+    with the errors: a warning when some |e| exceeds b + δ_static (the planet's share is then set
+    by the error, not by the design), an error when a planet's static sun-mesh force goes negative
+    (the linear mesh law pulls the teeth: load shares are meaningless)."""
+    sun_idx = list(info.sun_meshes)
+    force = np.mean(np.asarray(st_res.mesh_force)[:, sun_idx], axis=0)
+    defl = np.mean(np.asarray(st_res.mesh_deflection)[:, sun_idx], axis=0)
+    delta = float(np.mean(defl))  # mean over planets: the nominal static deflection (total load fixed)
+    meshes = model.meshes
+    backlash = float(np.max(np.asarray(meshes.backlash)[sun_idx])) if meshes.backlash_law != "none" else 0.0
+    shares = force * len(force) / np.sum(force) if np.sum(force) != 0 else force
+    if np.any(force < 0):
+        n = int(np.argmin(force))
+        raise UserError(
+            f"the pin-hole errors make planet {n + 1}'s static sun-mesh force negative ({force[n]:.4g} N, load shares "
+            f"{', '.join(f'{s:.3g}' for s in shares)}): the linear mesh law pulls the teeth into tension and the "
+            f"load sharing is meaningless; keep the errors below the static mesh deflection ≈ {delta * 1e6:.3g} µm "
+            f"(+ backlash {backlash * 1e6:.3g} µm)")
+    worst = float(np.max(np.abs(pins))) if pins is not None else 0.0
+    if worst > backlash + delta:
+        warnings.warn(
+            f"a pin-hole error of {worst * 1e6:.4g} µm exceeds the backlash + static mesh deflection "
+            f"({backlash * 1e6:.3g} + {delta * 1e6:.3g} µm): that planet's share is set by the error "
+            f"(static shares {', '.join(f'{s:.3g}' for s in shares)})", UserWarning, stacklevel=2)
+
+
+# --------------------------------------------------------------------------------------- modes
 def cmd_modes(args) -> int:
-    import warnings
+    from .common import _print_json, need_out_for_plot, prepare_out_dir
 
-    from .common import _print_json
-
+    _check_common(args)
+    need_out_for_plot(args)
+    out = prepare_out_dir(args.out) if args.out else None
     source = _source(args)
-    train = _whole_train(args, source)
+    if getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
+        from .common import Progress
+
+        with Progress("modes", total=1, quiet=args.quiet) as prog:  # assembling a whole train takes seconds
+            train = _whole_train(args, source)  # user errors come before any progress line
+            prog.update(note="train assembled; solving the eigenproblem")
+    else:
+        train = _whole_train(args, source)
     if train is not None:
         model, summary = train
+        _train_frequency_check(source[0], summary)
         rep = train_modes_report(model, summary)
         rep["source"] = source[1]
         if not rep["stable"]:
             warnings.warn(rep["instability"], stacklevel=1)
+        _modes_files(out, args, rep, f"Natural frequencies of the {summary.name} train by mode type")
         if args.json:
             _print_json(rep)
+            return 0
+        if args.quiet:
             return 0
         print(f"{summary.name}: whole train, {model.n_dofs} dofs, overall ratio {summary.ratio:.6g}")
         print(f"{'#':>3}  {'frequency [Hz]':>15}  {'type':<14}{'multiplicity':>12}")
@@ -228,8 +399,11 @@ def cmd_modes(args) -> int:
     rep["source"] = src
     if not rep["stable"]:  # one line on stderr (gearjax.cli prints warnings), also in --json
         warnings.warn(f"{rep['instability']} (carrier speed {rep['carrier_speed_rad_s']:.6g} rad/s)", stacklevel=1)
+    _modes_files(out, args, rep, f"Natural frequencies by mode type, N = {info.n_planets} planets (Lin & Parker 1999)")
     if args.json:
         _print_json(rep)
+        return 0
+    if args.quiet:
         return 0
     kind = "rotating-frame (gyroscopic) " if rep["gyroscopic"] else ""
     print(f"{info.model_type} model, N = {info.n_planets} planets, {model.n_dofs} dofs, {kind}modes"
@@ -243,19 +417,40 @@ def cmd_modes(args) -> int:
     return 0
 
 
+def _modes_files(out, args, rep, title) -> None:
+    from .common import write_json
+
+    if out is None:
+        return
+    write_json(out / "modes.json", rep)
+    if args.plot:
+        from .. import plot
+
+        types = rep.get("types") or [g["type"] for g in rep["groups"] for _ in range(g["multiplicity"])]
+        freqs = rep["frequencies_hz"] if rep.get("types") else [g["frequency_hz"] for g in rep["groups"]
+                                                              for _ in range(g["multiplicity"])]
+        plot.modes_figure(freqs, types, out / "modes.png", title=title)
+
+
 # --------------------------------------------------------------------------------------- simulate
-def simulate_stage(model, info, *, periods: int, transient: int, n_per_period: int, method: str = "adaptive"):
-    """Steady-state run + quasi-static load sharing of a built stage; returns plain arrays/numbers."""
+def simulate_stage(model, info, *, periods: int, transient: int, n_per_period: int, method: str = "adaptive",
+                   static_first=None, progress=None):
+    """Steady-state run + quasi-static load sharing of a built stage; returns plain arrays/numbers.
+
+    `static_first`: the (StaticResult, LoadSharing) already computed for this model (the CLI solves
+    the quasi-static problem first to check the errors before the dynamic run)."""
     from .. import analysis, solve, static
 
     period = 1.0 / float(info.mesh_frequency) if info.mesh_frequency > 0 else None
     if period is None:
         raise ValueError("the model has no mesh frequency (no tooth numbers or zero speed): cannot simulate")
+    st_res, st_ls = static_first or static.static_load_sharing(model, n_points=n_per_period, period=period)
     res = solve.simulate(model, n_periods=periods, n_transient=transient, saveat="dense",
                          n_per_period=n_per_period, method=method, period=period)
+    if progress is not None:
+        progress.update(note="dynamic run done")
     ls = analysis.load_sharing(model, res.mesh_force, kind="sun-planet", stage=0)
     ls_ring = analysis.load_sharing(model, res.mesh_force, kind="ring-planet", stage=0)
-    st_res, st_ls = static.static_load_sharing(model, n_points=n_per_period, period=period)
     sun_idx = list(info.sun_meshes)
     static_mean = np.mean(np.asarray(st_res.mesh_force)[:, sun_idx], axis=0)
     dyn = np.asarray(res.mesh_force)[:, sun_idx]
@@ -287,6 +482,8 @@ def simulate_stage(model, info, *, periods: int, transient: int, n_per_period: i
 
 
 def _plots(out: Path, model, info, sim) -> list[str]:
+    """Mesh forces (one panel per planet: its sun and ring mesh), per-planet load shares (one
+    panel per planet, K(t) in its own panel) and the mesh-force spectrum."""
     from .. import analysis, plot
 
     res = sim["result"]
@@ -294,145 +491,221 @@ def _plots(out: Path, model, info, sim) -> list[str]:
     t_cyc = (ts - ts[0]) / sim["summary"]["period_s"]
     f = np.asarray(res.mesh_force)
     figs = []
-    curves = {model.mesh_labels[j]: (t_cyc, f[:, j]) for j in range(model.n_meshes)}
-    figs.append(plot.curves_figure(curves, out / "mesh_forces.png", xlabel="mesh periods",
-                                   ylabel="mesh force [kN]", title="Dynamic mesh forces", yscale=1e3))
+    n = len(info.sun_meshes)
+    panels = []
+    for p in range(n):
+        js, jr = info.sun_meshes[p], info.ring_meshes[p]
+        panels.append((f"planet {p + 1}", {f"sun–planet ({model.mesh_labels[js]})": (t_cyc, f[:, js]),
+                                           f"ring–planet ({model.mesh_labels[jr]})": (t_cyc, f[:, jr])}))
+    figs.append(plot.panels_figure(panels, out / "mesh_forces.png", xlabel="time [mesh periods]",
+                                   ylabel="mesh force [kN]", yscale=1e3,
+                                   title="Dynamic mesh forces along the lines of action, one panel per planet "
+                                         "(lumped model of Lin & Parker 1999)"))
     ls = sim["load_sharing"]
     pp = np.asarray(ls.per_planet)
-    curves = {f"planet {n + 1}": (t_cyc, pp[:, n]) for n in range(pp.shape[1])}
-    curves["K(t) = max"] = (t_cyc, np.asarray(ls.curve))
-    figs.append(plot.curves_figure(curves, out / "load_sharing.png", xlabel="mesh periods",
-                                   ylabel="load-sharing coefficient", title="Sun–planet load sharing (Sun, Wu, Yan & Zhao, eq 1)"))
+    panels = [(f"planet {p + 1}", {f"share of planet {p + 1}": (t_cyc, pp[:, p])}) for p in range(pp.shape[1])]
+    panels.append(("coefficient", {"K(t) = max over planets": (t_cyc, np.asarray(ls.curve))}))
+    figs.append(plot.panels_figure(panels, out / "load_sharing.png", xlabel="time [mesh periods]",
+                                   ylabel="load share [1]",
+                                   title="Sun–planet load sharing: share N F_n / Σ F of each planet and "
+                                         "K(t) (Sun, Wu, Yan & Zhao, eq 1)"))
     j = info.sun_meshes[0]
     freq, amp = analysis.spectrum(f[:, j], ts[1] - ts[0], remove_mean=True)
-    figs.append(plot.curves_figure({model.mesh_labels[j]: (np.asarray(freq) / sim["summary"]["mesh_frequency_hz"], np.asarray(amp))},
-                                   out / "spectrum.png", xlabel="frequency / mesh frequency",
-                                   ylabel="amplitude [N]", title="Mesh-force spectrum (mean removed)", xlim=(0, 12)))
+    figs.append(plot.curves_figure({model.mesh_labels[j]: (np.asarray(freq) / sim["summary"]["mesh_frequency_hz"],
+                                                           np.asarray(amp))},
+                                   out / "spectrum.png", xlabel="frequency / mesh frequency [1]",
+                                   ylabel="amplitude [N]", xlim=(0, 12),
+                                   title="Amplitude spectrum of the planet-1 sun-mesh force (mean removed): "
+                                         "mesh harmonics and sidebands (Parker & Lin 2004 phasing)"))
     return [str(p) for p in figs]
 
 
-def cmd_simulate(args) -> int:
-    from .common import UserError, _json_default, _print_json
+def _operating_text(speed_rad_s: float, torque: float | None, freqs: dict[str, float]) -> str:
+    rpm = speed_rad_s * 60.0 / (2.0 * math.pi)
+    tq = "not given" if torque is None else f"{torque:.6g} N m"
+    fm = ", ".join(f"{k} {v:.6g} Hz" for k, v in freqs.items())
+    return f"input speed {rpm:.6g} rpm ({speed_rad_s:.6g} rad/s), input torque {tq}; mesh frequency {fm}"
 
-    if args.periods < 1 or args.transient < 0 or args.samples < 4:
-        raise UserError("`--periods` must be ≥ 1, `--transient` ≥ 0 and `--samples` ≥ 4")
-    overrides = {}
-    if args.damping_ratio is not None:
-        if not (0 <= args.damping_ratio < 1):
-            raise UserError(f"`--damping-ratio` must lie in [0, 1), got {args.damping_ratio}")
-        overrides["damping_ratio"] = args.damping_ratio
+
+def cmd_simulate(args) -> int:
+    from .. import static
+    from .common import Progress, _print_json, prepare_out_dir, write_json
+
+    _check_common(args)
+    if args.damping_ratio is not None and not (0 <= args.damping_ratio < 1):
+        raise UserError(f"`--damping-ratio` must lie in [0, 1), got {args.damping_ratio}")
     source = _source(args)
+    solver = _solver_settings(args, source[0])
+    out = prepare_out_dir(args.out)  # checked (and created) before the run
+    overrides = {} if args.damping_ratio is None else {"damping_ratio": args.damping_ratio}
     train = _whole_train(args, source)
     if train is not None:
-        return _simulate_whole_train(args, source, *train)
+        return _simulate_whole_train(args, source, *train, solver=solver, out=out)
+    pins = None
     if args.pin_error_um:
-        n = args.planets
-        cfg = source[0]
-        if n is None:
-            st = cfg.get("stage")
-            n = int(st["n_planets"] if isinstance(st, dict) else st[0]["n_planets"])
-        pins = np.zeros((n, 2))
-        for item in args.pin_error_um:
-            try:
-                planet, value = item.split(":")
-                pins[int(planet) - 1, 0] = float(value) * 1e-6
-            except (ValueError, IndexError):
-                raise UserError(f"`--pin-error-um` takes PLANET:MICRONS with PLANET in 1..{n}, got {item!r}") from None
+        n = args.planets if args.planets is not None else _stage_planets(source[0], getattr(args, "stage", None))
+        pins = parse_pin_errors(args.pin_error_um, n)
         overrides["pin_errors"] = pins
-    cfg, src, model, info = _build(args, source, **overrides)
-    sim = simulate_stage(model, info, periods=args.periods, transient=args.transient,
-                         n_per_period=args.samples, method=args.method)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    with Progress("simulate", total=2, quiet=args.quiet) as prog:
+        cfg, src, model, info = _build(args, source, **overrides)
+        if not info.mesh_frequency > 0:
+            raise UserError("the model has no mesh frequency (no tooth numbers or zero speed): cannot simulate")
+        period = 1.0 / float(info.mesh_frequency)
+        st = static.static_load_sharing(model, n_points=solver["samples"], period=period)
+        if pins is not None:
+            _check_pin_errors(model, info, pins, *st)
+        # user errors all come before the first progress line (so an error stays one line)
+        prog.update(note=f"model built ({model.n_dofs} dofs, mesh frequency {info.mesh_frequency:.6g} Hz), "
+                         "quasi-static load sharing done; integrating")
+        sim = simulate_stage(model, info, periods=solver["periods"], transient=solver["transient"],
+                             n_per_period=solver["samples"], method=solver["method"], static_first=st, progress=prog)
     res = sim["result"]
     np.savez(out / "simulation.npz", ts=np.asarray(res.ts), q=np.asarray(res.q), qdot=np.asarray(res.qdot),
              mesh_force=np.asarray(res.mesh_force), mesh_deflection=np.asarray(res.mesh_deflection),
              load_sharing_per_planet=np.asarray(sim["load_sharing"].per_planet),
              dof_labels=np.array(model.dof_labels), mesh_labels=np.array(model.mesh_labels))
-    figs = _plots(out, model, info, sim)
+    figs = _plots(out, model, info, sim) if args.plot else []
     summary = dict(sim["summary"])
-    summary["figures"] = figs
+    speed = float(info.speeds.get(info.roles.get("input") or "sun", info.speeds["sun"]))
+    torque = overrides.get("input_torque")
+    if torque is None and isinstance(cfg.get("stage"), list):
+        from .. import config
+
+        name = args.stage if args.stage is not None else str(cfg["stage"][0]["name"])
+        torque = config.stage_operating_point(cfg, name, args.speed_rpm)["sun_torque_N_m"]
+    summary.update({"input_speed_rad_s": speed, "input_torque_N_m": torque, "figures": figs})
     record = {
         "gearjax_version": __version__,
         "command": ["gearjax", *sys.argv[1:]] if sys.argv and "gearjax" in sys.argv[0] else None,
         "inputs": {"source": src, "config": cfg, "stage": getattr(args, "stage", None), "planets": args.planets,
-                   "speed_rpm": args.speed_rpm, "periods": args.periods, "transient": args.transient,
-                   "samples_per_period": args.samples, "method": args.method,
+                   "speed_rpm": args.speed_rpm, "periods": solver["periods"], "transient": solver["transient"],
+                   "samples_per_period": solver["samples"], "method": solver["method"],
                    "damping_ratio": args.damping_ratio, "pin_error_um": args.pin_error_um},
         "summary": summary,
     }
-    (out / "simulation.json").write_text(json.dumps(record, indent=2, default=_json_default))
+    write_json(out / "simulation.json", record)
     if args.json:
         _print_json(summary)
-    else:
-        num = _fmt
-        print(f"load-sharing coefficient (sun-planet): max {num(summary['load_sharing_max'])}, "
-              f"mean {num(summary['load_sharing_mean'])}; quasi-static max {num(summary['static_load_sharing_max'])}")
-        print("per-planet load share: " + ", ".join(num(v) for v in (summary["per_planet_load_share"] or [None])))
-        print(f"results: {out / 'simulation.npz'}, {out / 'simulation.json'}; figures: {', '.join(figs)}")
+        return 0
+    if args.quiet:
+        return 0
+    num = _fmt
+    print(_operating_text(speed, torque, {"sun–planet and ring–planet": summary["mesh_frequency_hz"]}))
+    print(f"load-sharing coefficient (sun-planet): max {num(summary['load_sharing_max'])}, "
+          f"mean {num(summary['load_sharing_mean'])}; quasi-static max {num(summary['static_load_sharing_max'])}")
+    print("per-planet load share: " + ", ".join(num(v) for v in (summary["per_planet_load_share"] or [None])))
+    print(f"results: {out / 'simulation.npz'}, {out / 'simulation.json'}"
+          + (f"; figures: {', '.join(figs)}" if figs else " (add --plot for figures)"))
     return 0
 
 
-def _simulate_whole_train(args, source, model, summary) -> int:
-    from .common import _json_default, _print_json
+def _simulate_whole_train(args, source, model, summary, *, solver, out) -> int:
+    from .common import Progress, _print_json, write_json
 
-    res, summary_out = simulate_train(model, summary, periods=args.periods, transient=args.transient,
-                                      n_per_period=args.samples, method=args.method)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    _train_frequency_check(source[0], summary)
+    with Progress("simulate", total=1, quiet=args.quiet) as prog:
+        res, summary_out = simulate_train(model, summary, periods=solver["periods"], transient=solver["transient"],
+                                          n_per_period=solver["samples"], method=solver["method"])
+        prog.update(note="dynamic run and quasi-static load sharing done")
     np.savez(out / "simulation.npz", ts=np.asarray(res.ts), q=np.asarray(res.q), qdot=np.asarray(res.qdot),
              mesh_force=np.asarray(res.mesh_force), mesh_deflection=np.asarray(res.mesh_deflection),
              dof_labels=np.array(model.dof_labels), mesh_labels=np.array(model.mesh_labels))
+    figs = []
+    if args.plot:
+        from .. import plot
+
+        ts = np.asarray(res.ts)
+        t_cyc = (ts - ts[0]) / summary_out["period_s"]
+        f = np.asarray(res.mesh_force)
+        panels = [(g, {model.mesh_labels[j]: (t_cyc, f[:, j]) for j in idx}) for g, idx in summary.groups.items()]
+        figs.append(str(plot.panels_figure(panels, out / "mesh_forces.png", xlabel="time [periods of the fastest mesh]",
+                                           ylabel="force [kN]", yscale=1e3,
+                                           title=f"Dynamic mesh forces of {summary.name}, one panel per mesh group")))
+    inp = _input_member(summary)
+    summary_out.update({"input_member": inp, "figures": figs})
     record = {
         "gearjax_version": __version__,
         "command": ["gearjax", *sys.argv[1:]] if sys.argv and "gearjax" in sys.argv[0] else None,
-        "inputs": {"source": source[1], "config": source[0], "speed_rpm": args.speed_rpm, "periods": args.periods,
-                   "transient": args.transient, "samples_per_period": args.samples, "method": args.method},
+        "inputs": {"source": source[1], "config": source[0], "speed_rpm": args.speed_rpm,
+                   "periods": solver["periods"], "transient": solver["transient"],
+                   "samples_per_period": solver["samples"], "method": solver["method"]},
         "summary": summary_out,
     }
-    (out / "simulation.json").write_text(json.dumps(record, indent=2, default=_json_default))
+    write_json(out / "simulation.json", record)
     if args.json:
         _print_json(summary_out)
         return 0
-    print(f"{summary.name}: overall ratio {summary.ratio:.6g}; window {args.periods} periods of the "
+    if args.quiet:
+        return 0
+    print(f"{summary.name}: overall ratio {summary.ratio:.6g}; window {solver['periods']} periods of the "
           f"fastest mesh ({1.0 / summary_out['period_s']:.6g} Hz)")
+    if inp is not None:
+        print(f"input {inp}: " + _operating_text(summary.speeds[inp], summary.torques[inp], {}).split(";")[0])
     num = _fmt
     for g, v in summary_out["load_sharing"].items():
         st = summary_out["static_load_sharing"][g]
         lost = f"   (group unloaded {100 * v['unloaded_fraction']:.0f} % of the window)" if v["unloaded_fraction"] else ""
         print(f"  {g:<18} mesh {summary.group_frequency[g]:10.4g} Hz   load sharing max {num(v['max'])} "
               f"mean {num(v['mean'])}   quasi-static max {num(st['max'])}{lost}")
-    print(f"results: {out / 'simulation.npz'}, {out / 'simulation.json'}")
+    print(f"results: {out / 'simulation.npz'}, {out / 'simulation.json'}"
+          + (f"; figures: {', '.join(figs)}" if figs else ""))
     return 0
 
 
+MODES_EPILOG = """examples:
+  gearjax modes --preset lin-parker-1999 --planets 4       Lin & Parker 1999 Table 2 frequencies
+  gearjax modes --preset ngw3-sugar-mill --stage II --json  one stage of a multi-stage system
+  gearjax modes --preset micro3 --out m3 --plot              the whole train; m3/modes.json, m3/modes.png
+"""
+
+SIMULATE_EPILOG = f"""examples:
+  gearjax simulate --preset ngw3-sugar-mill --stage I --out run1 --plot
+  gearjax simulate --preset ngw3-sugar-mill --stage I --pin-error-um 1:10 --periods 8 --out run2 --json
+  gearjax simulate --preset two-speed-heli --periods 5 --transient 20 --out heli
+
+limits: --periods 1..{MAX_PERIODS}, --transient 0..{MAX_TRANSIENT}, --samples 4..{MAX_SAMPLES},
+--periods × --samples ≤ {MAX_SAVED}; --pin-error-um PLANET in 1..N, |MICRONS| ≤ {MAX_PIN_ERROR_UM:g}.
+Defaults come from the file's [solver] table when it has one (docs/config.md).
+"""
+
+
 def add_subcommands(sub) -> None:
-    p = sub.add_parser("modes", help="natural frequencies, mode types and stability of a stage (mean stiffness)")
-    p.add_argument("config", nargs="?", help="CONFIG.toml (lumped stage or geometric system)")
+    import argparse
+
+    from .common import add_output_args
+
+    p = sub.add_parser("modes", help="natural frequencies, mode types and stability (mean stiffness)",
+                       description="Natural frequencies and mode types (Lin & Parker 1999) of a stage or a whole "
+                                   "train at the mean mesh stiffness; rotating-frame modes with --gyroscopic.",
+                       epilog=MODES_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("config", nargs="?", help="CONFIG.toml (lumped stage, geometric system or whole train)")
     p.add_argument("--preset", help="preset name (see `gearjax presets`)")
     p.add_argument("--stage", help="one stage of a multi-stage system (default: the whole train of a "
                                    "whole-train file, else the first stage)")
-    p.add_argument("--planets", type=int, help="number of planets N (overrides the file)")
+    p.add_argument("--planets", type=int, help=f"number of planets N, 1..{_max_planets()} (overrides the file)")
     p.add_argument("--speed-rpm", type=float, help="input (sun) speed [rpm] (default: the file's speed)")
     p.add_argument("--gyroscopic", action="store_true",
                    help="include the rotating-frame (gyroscopic and centripetal) terms at the carrier speed")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(p)
     p.set_defaults(func=cmd_modes)
 
-    p = sub.add_parser("simulate", help="steady-state dynamics and load sharing of a stage")
-    p.add_argument("config", nargs="?", help="CONFIG.toml (geometric system or lumped stage with teeth)")
+    p = sub.add_parser("simulate", help="steady-state dynamics and load sharing of a stage or a whole train",
+                       description="Integrate the equations of motion over a transient and a steady-state window "
+                                   "of whole mesh periods; dynamic and quasi-static load sharing, RMS transmission "
+                                   "error; results into --out DIR.",
+                       epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("config", nargs="?", help="CONFIG.toml (geometric system, lumped stage with teeth, or whole train)")
     p.add_argument("--preset", help="preset name (see `gearjax presets`)")
     p.add_argument("--stage", help="one stage of a multi-stage system (default: the whole train of a "
                                    "whole-train file, else the first stage)")
-    p.add_argument("--planets", type=int, help="number of planets N (overrides the file)")
-    p.add_argument("--speed-rpm", type=float, help="input (sun) speed [rpm] of the system")
-    p.add_argument("--periods", type=int, default=20, help="steady-state mesh periods kept (default 20)")
-    p.add_argument("--transient", type=int, default=200, help="mesh periods discarded first (default 200)")
-    p.add_argument("--samples", type=int, default=32, help="samples per mesh period (default 32)")
-    p.add_argument("--damping-ratio", type=float, default=0.05, help="mesh damping ratio ζ (default 0.05)")
+    p.add_argument("--planets", type=int, help=f"number of planets N, 1..{_max_planets()} (overrides the file)")
+    p.add_argument("--speed-rpm", type=float, help="input (sun) speed [rpm] of the system, (0, 1e6]")
+    p.add_argument("--periods", type=int, help="steady-state mesh periods kept (default 20)")
+    p.add_argument("--transient", type=int, help="mesh periods discarded first (default 200)")
+    p.add_argument("--samples", type=int, help="samples per mesh period (default 32)")
+    p.add_argument("--damping-ratio", type=float, default=0.05, help="mesh damping ratio ζ in [0, 1) (default 0.05)")
     p.add_argument("--pin-error-um", action="append", metavar="PLANET:MICRONS",
-                   help="tangential pin-hole position error of a planet (repeatable), e.g. 1:20")
-    p.add_argument("--method", choices=["adaptive", "implicit", "fixed"], default="adaptive")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+                   help="tangential pin-hole position error of planet PLANET (1..N) in µm, repeatable, e.g. 1:20")
+    p.add_argument("--method", choices=["adaptive", "implicit", "fixed"], help="integrator (default adaptive)")
+    add_output_args(p, out_required=True)
     p.set_defaults(func=cmd_simulate)
