@@ -798,7 +798,9 @@ def planetary_stage_from_geometry(
         planet=Member(mass=mp, inertia=Ip, base_radius=pl_g.base_radius, bearing_stiffness=kb["planet"],
                       teeth=z_planet),
     )
-    kwargs.setdefault("sun_ring_phase", _phasing.sun_ring_phase_from_gears(sp, rp))
+    if "sun_ring_phase" not in kwargs:  # (setdefault would evaluate the concrete-only default always)
+        kwargs["sun_ring_phase"] = (_phasing.sun_ring_phase_from_gears(sp, rp) if is_concrete(sp, rp)
+                                    else geo.sun_ring_mesh_phase(sp, rp))
     if _network_only:
         build = planetary_stage_network
         for k in ("stiffness_law", "backlash_law", "backlash_sharpness"):

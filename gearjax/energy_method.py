@@ -44,6 +44,10 @@ Model (Sun et al. eqs 2–6, with its errata fixed; Yang & Lin 1987; Tian 2004; 
 Integration: fixed Gauss–Legendre quadrature, ``N_NODES = 24`` nodes on the involute part by
 default (numpy ``leggauss`` constants); tests show 24 vs 48 nodes agree to < 1e-8 relative.
 
+Fourier coefficients of k(θ) for the dynamics: :func:`mesh_stiffness_fourier` integrates them
+exactly along the path of contact (no sampling), so they are smooth in the profile shifts and every
+other geometric parameter — the route ``jax.grad`` takes from a design variable to the response.
+
 Parametrisation of the contact point for :func:`tooth_compliances`: the contact **radius** r_c on
 that gear [m] (r_b < r_c ≤ r_a). Along the line of action: s [m] measured from T1 (geometry.py).
 θ: driving-gear rotation [rad]; θ = 0 when a tooth pair enters contact at s_A; mesh period 2π/z₁.
@@ -51,7 +55,6 @@ that gear [m] (r_b < r_c ≤ r_a). Along the line of action: s [m] measured from
 
 from __future__ import annotations
 
-import math
 import warnings
 from functools import partial
 from typing import Any
@@ -62,7 +65,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._arrays import as_float
-from .geometry import Gear, GearPair, involute
+from .geometry import Gear, GearPair
 
 N_NODES = 24
 N_PATH_NODES = 32
@@ -343,6 +346,69 @@ def mean_mesh_stiffness(pair: GearPair, material: Material, *, n_path_nodes: int
     s = 0.5 * (sa + se) + 0.5 * (se - sa) * t
     k = single_pair_stiffness(pair, s, material, n_nodes=n_nodes, foundation=foundation).total
     return 0.5 * (se - sa) * jnp.sum(w * k) / pair.base_pitch
+
+
+def _path_nodes(pair: GearPair, n_panels: int, n_per_panel: int):
+    """Composite Gauss–Legendre nodes s and weights w on the path of contact [s_A, s_E]."""
+    t, w = _leggauss(n_per_panel)
+    sa, se = pair.contact_start, pair.contact_end
+    width = (se - sa) / n_panels
+    left = sa + width * jnp.arange(n_panels, dtype=float)
+    s = (left[:, None] + 0.5 * width * (1.0 + t[None, :])).ravel()
+    ws = (0.5 * width * jnp.broadcast_to(w, (n_panels, n_per_panel))).ravel()
+    return s, ws
+
+
+def mesh_stiffness_fourier(pair: GearPair, material: Material, n_harmonics: int, *, n_panels: int | None = None,
+                           n_per_panel: int = 16, n_nodes: int = N_NODES, foundation: bool = True):
+    """Exact Fourier coefficients ``(k0, a, b)`` [N/m] of the energy-method k(p) over the mesh phase
+    p = θ z₁/2π [cycles] (p = 0 where a pair enters contact at s_A):
+    k(p) = k0 + Σ_r a_r cos 2πrp + b_r sin 2πrp, r = 1..``n_harmonics``.
+
+    Unfolding the sum over engaged pairs (Sun et al. eq 6: pair j at s = s_A + (p + j) p_b while
+    s ≤ s_E) gives one integral over the path of contact,
+
+        k0 = (1/p_b) ∫_{s_A}^{s_E} k_pair(s) ds,
+        a_r − i b_r = (2/p_b) ∫_{s_A}^{s_E} k_pair(s) exp(−2πi r (s − s_A)/p_b) ds,
+
+    (the Fourier coefficients of the series of the micro-planetary paper's eq 9, projected exactly:
+    over one cycle the shifted copies j = 0, 1, … tile the interval [0, ε_α) of u = (s − s_A)/p_b,
+    and exp(−2πi r p) is 1-periodic, so the cycle integral of the sum is the path integral of one
+    pair). Evaluated by composite Gauss–Legendre quadrature (``n_panels`` panels of
+    ``n_per_panel`` nodes; default ``max(4, n_harmonics)`` panels, i.e. at most ε_α/4 ≤ 1 cycle of
+    the highest harmonic per panel for ε_α ≤ 4), so the coefficients are smooth functions of every
+    geometric parameter: the number of pairs in contact enters only through the moving limits
+    s_A, s_E (Leibniz rule), not through a sampled on/off mask. This is what makes the mesh
+    stiffness differentiable in the profile shift; the sampled curve
+    (:func:`mesh_stiffness_curve`) jumps in x wherever a contact limit crosses a sample."""
+    R = int(n_harmonics)
+    if R < 0:
+        raise ValueError(f"`n_harmonics` must be ≥ 0, got {n_harmonics!r}")
+    npan = max(4, R) if n_panels is None else int(n_panels)
+    if npan < 1 or n_per_panel < 2:
+        raise ValueError(f"`n_panels` must be ≥ 1 and `n_per_panel` ≥ 2 (got {npan}, {n_per_panel})")
+    _maybe_check(pair.gear1, "gear1")
+    _maybe_check(pair.gear2, "gear2")
+    return _fourier_core(pair, material, R, npan, int(n_per_panel), int(n_nodes), bool(foundation))
+
+
+@partial(jax.jit, static_argnums=(2, 3, 4, 5, 6))
+def _fourier_core(pair, material, R, npan, n_per_panel, n_nodes, foundation):
+    # compiled once per (tooth numbers, sizes): inside an eager jax.grad of a model builder the
+    # energy method is then one call (and one compiled derivative), not hundreds of eager ops
+    s, w = _path_nodes(pair, npan, n_per_panel)
+    k = single_pair_stiffness(pair, s, material, n_nodes=n_nodes, foundation=foundation).total
+    pb = pair.base_pitch
+    wk = w * k / pb
+    k0 = jnp.sum(wk)
+    if R == 0:
+        z = jnp.zeros((0,))
+        return k0, z, z
+    r = jnp.arange(1, R + 1, dtype=float)
+    arg = 2.0 * jnp.pi * r[:, None] * ((s - pair.contact_start) / pb)[None, :]
+    a = 2.0 * jnp.sum(wk[None, :] * jnp.cos(arg), axis=-1)
+    b = 2.0 * jnp.sum(wk[None, :] * jnp.sin(arg), axis=-1)
+    return k0, a, b
 
 
 def mesh_stiffness_stats(pair: GearPair, material: Material, n_samples: int = 256, **kw) -> dict:

@@ -33,6 +33,11 @@ Conventions
 * The roll angle of a contact point on a gear is (distance from that gear's tangency point)/r_b,
   i.e. tan of the pressure angle at the contact radius.
 
+For profile-shift design, :func:`coaxial_ring_profile_shift` gives the ring shift that satisfies
+the coaxial condition in closed form and :func:`sun_ring_mesh_phase` the sun–ring mesh phase, both
+traceable; :attr:`GearPair.trochoid_margin` is the internal-pair tip-interference margin as a
+smooth quantity (the ``check_*`` functions then verify a final design on concrete values).
+
 Sources
 -------
 Reference/base/tip/root radii, base pitch, tooth thickness s = m(π/2 + 2x tan α) and at any radius
@@ -52,6 +57,7 @@ import math
 from typing import Any
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -305,6 +311,26 @@ class GearPair(eqx.Module):
         return (jnp.sqrt(self.gear1.base_radius**2 + s**2), jnp.sqrt(self.gear2.base_radius**2 + d2**2))
 
     @property
+    def trochoid_margin(self):
+        """Internal pairs: margin [rad] of the trochoid (tip) interference condition of the
+        SDP-SI / KHK handbook, eq. (5-6), θ₁ z₁/z₂ + inv α′ − inv α_a2 − θ₂ (≥ 0 required), with
+        θ₁ = acos[(r_a2² − r_a1² − a′²)/(2a′r_a1)] + inv α_a1 − inv α′ and
+        θ₂ = acos[(a′² + r_a2² − r_a1²)/(2a′r_a2)] (the acos arguments clipped to [−1, 1]; where
+        they leave it the tip circles do not intersect and :func:`check_pair` skips the test).
+        Pure jnp (a smooth constraint for design); NaN-free for external pairs, where it is
+        meaningless."""
+        g1, g2 = self.gear1, self.gear2
+        ra1, ra2, a = g1.tip_radius, g2.tip_radius, self.centre_distance
+        aw = self.operating_pressure_angle
+        aa1 = jnp.arccos(jnp.clip(g1.base_radius / ra1, -1.0, 1.0))
+        aa2 = jnp.arccos(jnp.clip(g2.base_radius / ra2, -1.0, 1.0))
+        c1 = jnp.clip((ra2**2 - ra1**2 - a**2) / (2 * a * ra1), -1.0, 1.0)
+        c2 = jnp.clip((a**2 + ra2**2 - ra1**2) / (2 * a * ra2), -1.0, 1.0)
+        th1 = jnp.arccos(c1) + involute(aa1) - involute(aw)
+        th2 = jnp.arccos(c2)
+        return th1 * g1.teeth / g2.teeth + involute(aw) - involute(aa2) - th2
+
+    @property
     def roll_angles_start(self):
         return self.roll_angles(self.contact_start)
 
@@ -387,16 +413,22 @@ def check_gear(gear: Gear, *, name: str = "gear", min_tip_thickness_coef: float 
                              f"x_min = h_a* − z sin²α/2 = {xmin:.4f} (z={gear.teeth})")
 
 
-def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: float = 0.0) -> None:
+def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: float = 0.0,
+               min_contact_ratio: float = 1.0) -> None:
     """Validate a gear pair (both gears, then the mesh); raise ``ValueError`` naming the cause.
 
     Mesh checks: gear 1 external; equal module and pressure angle; internal pair z₂ > z₁; positive
-    operating centre distance; contact ratio ε_α ≥ 1; involute interference (the start of contact
+    operating centre distance; contact ratio ε_α ≥ ``min_contact_ratio`` (default 1; design rules
+    ask 1.2 or more, e.g. Niemann & Winter, *Maschinenelemente* II, §21); ``min_tip_thickness_coef``
+    as in :func:`check_gear`; involute interference (the start of contact
     must not lie inside T1, and for external pairs the end of contact not beyond T2); for internal
     pairs the trochoid (tip) interference condition of the SDP-SI/KHK handbook, eq. (5-6):
     θ₁ z₁/z₂ + inv α′ − inv α_a2 ≥ θ₂ with θ₁ = acos[(r_a2² − r_a1² − a′²)/(2a′r_a1)] + inv α_a1 − inv α′,
     θ₂ = acos[(a′² + r_a2² − r_a1²)/(2a′r_a2)].
     """
+    if not (isinstance(min_contact_ratio, (int, float)) and math.isfinite(min_contact_ratio)
+            and min_contact_ratio >= 1.0):
+        raise ValueError(f"min_contact_ratio must be a finite number ≥ 1 (got {min_contact_ratio!r})")
     g1, g2 = pair.gear1, pair.gear2
     if g1.internal:
         raise ValueError(f"{name}.gear1 must be an external gear (the internal gear is gear2)")
@@ -439,6 +471,8 @@ def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: fl
                                  f"(SDP-SI eq. 5-6 margin {margin:.3e} rad < 0)")
     if eps < 1.0:
         raise ValueError(f"{name}: contact_ratio ε_α = {eps:.4f} < 1 (path of contact shorter than the base pitch)")
+    if eps < min_contact_ratio:
+        raise ValueError(f"{name}: contact_ratio ε_α = {eps:.4f} < min_contact_ratio {min_contact_ratio}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -446,7 +480,8 @@ def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: fl
 # --------------------------------------------------------------------------------------------
 def check_planetary_stage(z_sun: int, z_planet: int, z_ring: int, n_planets: int, sun_planet: GearPair,
                           ring_planet: GearPair, *, coaxial_rtol: float = 1e-3,
-                          neighbour_clearance: float | None = None, check_pairs: bool = True) -> dict:
+                          neighbour_clearance: float | None = None, check_pairs: bool = True,
+                          min_tip_thickness_coef: float = 0.0, min_contact_ratio: float = 1.0) -> dict:
     """Assembly, coaxial and neighbour conditions of a 2K-H (NGW) stage; ValueError on failure.
 
     * assembly (equally spaced planets): (Z_s + Z_r)/N integer;
@@ -454,7 +489,9 @@ def check_planetary_stage(z_sun: int, z_planet: int, z_ring: int, n_planets: int
     * neighbour: planet tip diameter d_a,p < 2 a′ sin(π/N) − clearance (default clearance 0.5 m,
       a usual minimum of about half a module between neighbouring tip circles).
 
-    ``ring_planet`` is the pair (planet = gear1, ring = gear2 internal). Returns a dict of the values.
+    ``ring_planet`` is the pair (planet = gear1, ring = gear2 internal). With ``check_pairs`` both
+    pairs go through :func:`check_pair` with ``min_tip_thickness_coef`` and ``min_contact_ratio``.
+    Returns a dict of the values.
     """
     if n_planets < 1 or int(n_planets) != n_planets:
         raise ValueError(f"n_planets must be a positive integer (got {n_planets})")
@@ -465,8 +502,9 @@ def check_planetary_stage(z_sun: int, z_planet: int, z_ring: int, n_planets: int
         raise ValueError(f"ring_planet must be (planet z={z_planet}, internal ring z={z_ring}); got "
                          f"({ring_planet.gear1.teeth}, {ring_planet.gear2.teeth}, internal={ring_planet.internal})")
     if check_pairs:
-        check_pair(sun_planet, name="sun_planet")
-        check_pair(ring_planet, name="ring_planet")
+        kw = {"min_tip_thickness_coef": min_tip_thickness_coef, "min_contact_ratio": min_contact_ratio}
+        check_pair(sun_planet, name="sun_planet", **kw)
+        check_pair(ring_planet, name="ring_planet", **kw)
     q = (z_sun + z_ring) / n_planets
     if abs(q - round(q)) > 1e-9:
         raise ValueError(f"assembly condition failed: (z_sun + z_ring)/n_planets = ({z_sun}+{z_ring})/{n_planets} "
@@ -486,3 +524,68 @@ def check_planetary_stage(z_sun: int, z_planet: int, z_ring: int, n_planets: int
     return {"assembly_quotient": q, "centre_distance_sun_planet": a_sp, "centre_distance_ring_planet": a_rp,
             "coaxial_rel_diff": rel, "planet_tip_diameter": d_ap, "planet_spacing": spacing,
             "neighbour_clearance": clr}
+
+
+# --------------------------------------------------------------------------------------------
+# traceable stage relations (profile-shift design)
+# --------------------------------------------------------------------------------------------
+def coaxial_ring_profile_shift(z_sun: int, z_planet: int, z_ring: int, x_sun, x_planet, pressure_angle):
+    """Ring profile shift x_r that makes the ring–planet operating centre distance equal the
+    sun–planet one (coaxial condition of a 2K-H stage), as a pure ``jnp`` function of x_s, x_p, α.
+
+    With a = m(z_s + z_p)/2, a_r = m(z_r − z_p)/2 and a′ = a cos α / cos α′ (ISO 21771):
+    sun–planet inv α′_sp = inv α + 2 tan α (x_s + x_p)/(z_s + z_p); equal operating centre
+    distances need cos α′_rp = (a_r / a) cos α′_sp; then the internal-pair relation
+    inv α′_rp = inv α + 2 tan α (x_r − x_p)/(z_r − z_p) (internal x convention of this module;
+    :attr:`GearPair.operating_pressure_angle`) solved for x_r:
+
+        x_r = x_p + (z_r − z_p)(inv α′_rp − inv α) / (2 tan α).
+
+    This is the concentricity (coaxial) condition a′_sp = a′_rp of a planetary stage with
+    profile-shifted gears (Müller, *Epicyclic Drive Trains*, 1982), with the involute-function
+    relation for the operating pressure angle of shifted pairs (ISO 21771; Litvin & Fuentes,
+    *Gear Geometry and Applied Theory*, 2004). It is exact up to
+    the accuracy of :func:`inverse_involute` (< 1e-14): no iteration, smooth in x_s, x_p, α.
+    Raises ``ValueError`` if the tooth numbers give |cos α′_rp| ≥ 1 for a concrete input.
+    """
+    zs, zp, zr = int(z_sun), int(z_planet), int(z_ring)
+    if not (zs > 0 and zp > 0 and zr > zp):
+        raise ValueError(f"coaxial_ring_profile_shift needs z_sun, z_planet > 0 and z_ring > z_planet "
+                         f"(got {zs}, {zp}, {zr})")
+    a0 = jnp.asarray(pressure_angle, dtype=float)
+    inv0 = involute(a0)
+    aw_sp = inverse_involute(inv0 + 2.0 * jnp.tan(a0) * (jnp.asarray(x_sun) + jnp.asarray(x_planet)) / (zs + zp))
+    c_rp = (zr - zp) / (zs + zp) * jnp.cos(aw_sp)
+    c_val = float(c_rp) if not isinstance(c_rp, jax.core.Tracer) else None
+    if c_val is not None and not (0.0 < c_val < 1.0):
+        raise ValueError(f"coaxial condition cannot be met: cos α′_rp = {c_val:.6f} must lie in (0, 1) "
+                         f"(z_sun={zs}, z_planet={zp}, z_ring={zr}); choose tooth numbers with "
+                         f"z_ring − z_planet close to z_sun + z_planet")
+    aw_rp = jnp.arccos(c_rp)
+    return jnp.asarray(x_planet) + (zr - zp) * (involute(aw_rp) - inv0) / (2.0 * jnp.tan(a0))
+
+
+def sun_ring_mesh_phase(sun_planet: GearPair, ring_planet: GearPair):
+    """γ_rs [cycles, in [0, 1)]: delay of the ring mesh relative to the sun mesh of one planet,
+    phase 0 where a new pair enters contact — a traceable ``jnp`` form of
+    :func:`gearjax.phasing.sun_ring_phase` with ``reference="contact_start"`` (Parker & Lin 2004,
+    J. Mech. Des. 126:365, mesh phasing; the formula and its derivation are in
+    :mod:`gearjax.phasing`):
+
+        γ_rs = (l_s + l_r)/p_bp − z_p (τ_b + α′_s + α′_r − π)/(2π)  (mod 1),
+
+    τ_b = 2 × the planet's base half tooth angle, l_s = √(r_ap² − r_bp²),
+    l_r = √(r_ar² − r_br²) − a′_rp sin α′_rp (= ``ring_planet.contact_start``), p_bp the base pitch.
+    Differentiable in the profile shifts (except where it wraps from 1 to 0)."""
+    planet = sun_planet.gear2
+    tb = 2.0 * planet.base_half_angle
+    a_s, a_r = sun_planet.operating_pressure_angle, ring_planet.operating_pressure_angle
+    rbp = planet.base_radius
+    ls = jnp.sqrt(jnp.maximum(planet.tip_radius**2 - rbp**2, 0.0))
+    ring = ring_planet.gear2
+    lr = jnp.sqrt(jnp.maximum(ring.tip_radius**2 - ring.base_radius**2, 0.0)) - ring_planet.centre_distance * jnp.sin(a_r)
+    zp = planet.teeth
+    pb = 2.0 * jnp.pi * rbp / zp
+    g = (ls + lr) / pb - zp / (2.0 * jnp.pi) * (tb + a_s + a_r - jnp.pi)
+    g = jnp.mod(g, 1.0)
+    return jnp.where(g > 1.0 - 1e-12, 0.0, g)

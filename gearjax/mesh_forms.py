@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._arrays import as_float
+from ._arrays import as_float, is_concrete
 
 
 class AbstractMeshStiffness(eqx.Module):
@@ -183,7 +183,7 @@ def fourier_fit(phase: ArrayLike, k: ArrayLike, n_harmonics: int) -> FourierStif
         raise ValueError(
             f"`n_harmonics`={n_harmonics} needs at least {2 * n_harmonics + 1} samples, got {p.size}."
         )
-    if not bool(np.all(np.isfinite(np.asarray(kk)))):
+    if is_concrete(kk) and not bool(np.all(np.isfinite(np.asarray(kk)))):
         raise ValueError("`k` contains NaN or inf; cannot fit a Fourier series.")
     r = jnp.arange(1, n_harmonics + 1, dtype=float)
     arg = 2 * jnp.pi * p[:, None] * r

@@ -409,6 +409,8 @@ def ngw3_from_config(
     stiffness: str = "fourier",
     stiffness_law: str = "fourier",
     backlash_law: str = "none",
+    profile_shifts: Mapping[str, Sequence[Any]] | None = None,
+    stages: Sequence[str] | None = None,
     **stage_overrides,
 ) -> tuple[GearTrainModel, TrainInfo]:
     """The whole multi-stage NGW reducer of a geometric system config (e.g.
@@ -436,6 +438,18 @@ def ngw3_from_config(
     - `damping_ratio`: mesh damping ratio ζ (default 0.05, as the CLI).
     - `n_harmonics`, `stiffness`: mesh-stiffness Fourier fit; `stiffness_law`, `backlash_law`:
       assembly laws.
+    - `profile_shifts`: {stage name: (x_sun, x_planet, x_ring)} replacing the file's profile
+      shifts of those stages. The values may be JAX tracers: the path shift → involute geometry
+      (:mod:`gearjax.geometry`) → energy-method Fourier coefficients
+      (:func:`gearjax.energy_method.mesh_stiffness_fourier`) → assembled model is traceable, so
+      ``jax.grad`` of a response with respect to the shifts works (tooth numbers stay static;
+      the sun–ring mesh phase follows from :func:`gearjax.geometry.sun_ring_mesh_phase`).
+      With traced shifts the Python-side geometry checks are skipped: check the design afterwards
+      with :func:`gearjax.geometry.check_planetary_stage`.
+    - `stages`: build only these consecutive stages (names in train order; default all). The
+      first built stage turns at the train's input speed chained through the stages left out
+      (Willis, ring held) and carries the input power at that speed, as it would in the whole
+      train (e.g. ``stages=["I"]`` is stage I alone with its carrier output balanced).
     - `stage_overrides`: further keyword arguments of the geometry builder for every stage (e.g.
       `bearing_stiffness`, `backlash`, `gyroscopic`); the train's own keys are refused.
     """
@@ -449,8 +463,25 @@ def ngw3_from_config(
     stages_cfg = cfg.get("stage")
     if not isinstance(stages_cfg, list) or not stages_cfg:
         raise config.ConfigError("config has no `[[stage]]` list (a geometric multi-stage system is needed)")
-    names = [str(s.get("name")) for s in stages_cfg]
+    all_names = [str(s.get("name")) for s in stages_cfg]
+    if stages is None:
+        names = list(all_names)
+    else:
+        names = [str(x) for x in stages]
+        bad = [x for x in names if x not in all_names]
+        if bad or not names or len(set(names)) != len(names):
+            raise ValueError(f"`stages` must be distinct stage names among {all_names}; got {list(stages)!r}.")
+        idx = [all_names.index(x) for x in names]
+        if idx != list(range(idx[0], idx[0] + len(idx))):
+            raise ValueError(f"`stages` must be consecutive stages in train order; got {names}.")
     n = len(names)
+    shifts_over = {str(k): tuple(v) for k, v in (profile_shifts or {}).items()}
+    bad = sorted(set(shifts_over) - set(names))
+    if bad:
+        raise ValueError(f"`profile_shifts` names unknown stages {bad}; stages are {names}.")
+    for k, v in shifts_over.items():
+        if len(v) != 3:
+            raise ValueError(f"`profile_shifts[{k!r}]` must be (x_sun, x_planet, x_ring), got {len(v)} values.")
 
     system = cfg.get("system", {})
     rpm = speed_rpm if speed_rpm is not None else system.get("input_speed_rpm")
@@ -461,6 +492,9 @@ def ngw3_from_config(
         raise config.ConfigError(f"`speed_rpm` must be > 0, got {rpm}")
     power = float(system.get("motor_power_W", 0.0))
     omega = rpm * 2.0 * math.pi / 60.0
+    for nm in all_names[: all_names.index(names[0])]:  # chain the speed through the stages left out
+        teeth = config.stage_table(cfg, nm).get("teeth", {})
+        omega = omega / (1.0 + float(teeth["ring"]) / float(teeth["sun"]))  # Willis, ring held
     torque = power / omega
 
     if errors is None:
@@ -468,7 +502,7 @@ def ngw3_from_config(
     elif isinstance(errors, str):
         if errors != "assumed":
             raise ValueError(f"`errors` must be None, 'assumed' or a mapping stage → (N, 2) errors; got {errors!r}.")
-        pins = assumed_pin_errors(cfg)
+        pins = {k: v for k, v in assumed_pin_errors(cfg).items() if k in names}
     else:
         pins = {str(k): np.asarray(v, dtype=float) for k, v in errors.items()}
         unknown = sorted(set(pins) - set(names))
@@ -507,12 +541,16 @@ def ngw3_from_config(
         bearings = dict(user_bearings)
         if model == "translational":
             bearings["carrier"] = 0.0 if floating else carrier_support_stiffness
+        if nm in shifts_over:
+            shift = shifts_over[nm]
+        else:
+            shift = (float(g["sun"].profile_shift), float(g["planet"].profile_shift),
+                     float(g["ring"].profile_shift))
         geo_kw = dict(
             z_sun=g["sun"].teeth, z_planet=g["planet"].teeth, z_ring=g["ring"].teeth,
             module=g["module"], pressure_angle=g["pressure_angle"], face_width=width,
             n_planets=g["n_planets"],
-            profile_shift=(float(g["sun"].profile_shift), float(g["planet"].profile_shift),
-                           float(g["ring"].profile_shift)),
+            profile_shift=shift,
             density=density, material=material, model=model, n_harmonics=n_harmonics, stiffness=stiffness,
             damping_ratio=damping_ratio, **stage_overrides,
         )
@@ -522,8 +560,20 @@ def ngw3_from_config(
             geo_kw["floating"] = ("carrier",)
         if nm in pins:
             geo_kw["pin_errors"] = pins[nm]
+        if nm in shifts_over:
+            if "sun_ring_phase" not in stage_overrides:
+                # the builder's default γ_rs (gearjax.phasing) works on concrete numbers; this is
+                # the same relation in jnp, so the ring-mesh phase follows (traced) shifts
+                geo_kw["sun_ring_phase"] = _traced_sun_ring_phase(g, shift)
+            if "carrier_mass" not in stage_overrides and "carrier_inertia" not in stage_overrides:
+                # the carrier is not redesigned with the shifts: the builder's solid disc
+                # (radius planet-centre radius + planet reference radius, thickness b/2) of the
+                # file's geometry, so its mass does not follow a′(x)
+                geo_kw["carrier_mass"], geo_kw["carrier_inertia"] = _file_carrier(g, width, density)
         geometry[nm] = {k: geo_kw[k] for k in ("z_sun", "z_planet", "z_ring", "module", "pressure_angle",
-                                                "face_width", "n_planets", "profile_shift")}
+                                                "face_width", "n_planets")}
+        geometry[nm]["profile_shift"] = ([float(np.asarray(v)) for v in shift] if is_concrete(shift)
+                                         else "traced")
 
         def spec(_kw=geo_kw, **train_kw):
             return stage_network_from_geometry(**_kw, **train_kw)
@@ -551,6 +601,36 @@ def ngw3_from_config(
         specs, [Coupling(k) for k in ks], input_torque=torque, input_speed=omega, names=names,
         n_harmonics=n_harmonics, stiffness_law=stiffness_law, backlash_law=backlash_law, notes=notes,
     )
+
+
+def _file_carrier(gears: Mapping[str, Any], width: float, density: float) -> tuple[float, float]:
+    """(mass [kg], inertia [kg m²]) of the carrier of a stage's file geometry, as
+    :func:`gearjax.builders.planetary_stage_from_geometry` assumes it: a solid disc of radius
+    a′_sp + r_p and thickness `width`/2."""
+    from . import geometry as geo
+
+    def gear(member):
+        g0 = gears[member]
+        return geo.Gear(g0.teeth, gears["module"], gears["pressure_angle"], g0.profile_shift, width)
+
+    planet = gear("planet")
+    radius = float(geo.GearPair(gear("sun"), planet).centre_distance) + float(planet.reference_radius)
+    mass = density * math.pi * radius**2 * 0.5 * width
+    return mass, 0.5 * mass * radius**2
+
+
+def _traced_sun_ring_phase(gears: Mapping[str, Any], shift) -> Any:
+    """γ_rs of a stage (:func:`gearjax.geometry.sun_ring_mesh_phase`) for profile shifts `shift`."""
+    from . import geometry as geo
+
+    def gear(member, x):  # as gearjax.builders.planetary_stage_from_geometry builds them
+        g0 = gears[member]
+        return geo.Gear(g0.teeth, gears["module"], gears["pressure_angle"], x, g0.face_width,
+                        internal=member == "ring")
+
+    xs, xp, xr = shift
+    sun, planet, ring = gear("sun", xs), gear("planet", xp), gear("ring", xr)
+    return geo.sun_ring_mesh_phase(geo.GearPair(sun, planet), geo.GearPair(planet, ring))
 
 
 # --------------------------------------------------------------------------------------------

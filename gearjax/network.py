@@ -776,8 +776,8 @@ def assemble_with_info(
         m_e = _reduced(b.mass if b.planar or b.carrier is None else 0.0,
                        None if other is None else (other.mass if not other.prescribed_speed else None))
         kx, ky = _f(s.k_x), _f(s.k_y)
-        cx = _f(s.c_x) if s.c_x is not None else 2.0 * zeta * jnp.sqrt(kx * m_e)
-        cy = _f(s.c_y) if s.c_y is not None else 2.0 * zeta * jnp.sqrt(ky * m_e)
+        cx = _f(s.c_x) if s.c_x is not None else 2.0 * zeta * _safe_sqrt(kx * m_e)
+        cy = _f(s.c_y) if s.c_y is not None else 2.0 * zeta * _safe_sqrt(ky * m_e)
         Ks = Ks + kx * jnp.outer(rx, rx) + ky * jnp.outer(ry, ry)
         Cs = Cs + cx * jnp.outer(rx, rx) + cy * jnp.outer(ry, ry)
         r2 = _f(b.radius) ** 2 if b.radius is not None else jnp.ones(())
@@ -794,7 +794,7 @@ def assemble_with_info(
             ct = _f(s.c_theta)
         else:
             i_e = _reduced(_inertia(b), None if other is None else _inertia(other))
-            ct = 2.0 * zeta * jnp.sqrt(kt * i_e)
+            ct = 2.0 * zeta * _safe_sqrt(kt * i_e)
         Ks = Ks + kt * jnp.outer(drot, drot)
         Cs = Cs + ct * jnp.outer(drot, drot)
 
@@ -1138,6 +1138,13 @@ def _inertia(b: Body):
     if b.prescribed_speed:
         return None
     return _f(b.inertia) if b.inertia is not None else _f(b.inertia_over_r2) * _f(b.radius) ** 2
+
+
+def _safe_sqrt(v):
+    """√v with a finite derivative at v = 0 (0 there): a zero support stiffness times a traced
+    mass or radius (e.g. a floating member under jax.grad of the geometry) must not give NaN."""
+    pos = v > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, v, 1.0)), 0.0)
 
 
 def _reduced(a, b):
