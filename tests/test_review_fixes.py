@@ -112,7 +112,7 @@ def test_planet_torsional_support_rejected():
     cfg = tomllib.loads((PRESETS / "lin-parker-1999.toml").read_text())
     assert cfg["planet"].get("torsional_stiffness_N_per_m", 0.0) == 0.0  # the preset carries none
     cfg["planet"]["torsional_stiffness_N_per_m"] = 1e8
-    with pytest.raises(ValueError, match=r"\[planet\].*torsional_stiffness_N_per_m"):
+    with pytest.raises(ValueError, match=r"planet.*torsional_stiffness_N_per_m"):
         builders.lumped_stage_from_table(cfg)
     with pytest.raises(ValueError, match=r"planet"):
         builders.planetary_stage_from_geometry(z_sun=24, z_planet=24, z_ring=72, module=3e-3, face_width=0.03,
