@@ -12,7 +12,10 @@ N = 3, energy-method stiffness with 5 harmonics, 5 % mesh damping). Each case in
 - ratios baseline / case (> 1 is faster) and the agreement of the Poincaré samples between paths.
 
 Run: ``make bench`` or ``python benchmarks/run.py [--frequencies 16]``; writes
-``benchmarks/results.json`` with the inputs, the gearjax version and the machine.
+``benchmarks/results.json`` with the inputs, the gearjax version and the machine. It then runs the
+frequency-sweep benchmark against the numba and scipy peers (``benchmarks/sweep_bench.py``, results
+in ``benchmarks/sweep_results.json`` and ``benchmarks/RESULTS.md``); ``--no-sweep`` skips it,
+``--sweep-args "--quick"`` passes arguments to it.
 """
 
 from __future__ import annotations
@@ -71,6 +74,8 @@ def main(argv=None):
     ap.add_argument("--transient", type=int, default=100)
     ap.add_argument("--periods", type=int, default=20)
     ap.add_argument("--out", type=Path, default=Path(__file__).with_name("results.json"))
+    ap.add_argument("--no-sweep", action="store_true", help="skip the sweep benchmark against numba/scipy")
+    ap.add_argument("--sweep-args", default="", help="arguments for benchmarks/sweep_bench.py")
     args = ap.parse_args(argv)
     model, info = build_model()
     factors = np.linspace(0.5, 1.5, args.frequencies)
@@ -129,8 +134,18 @@ def main(argv=None):
                           "device": str(jax.devices()[0])},
               "inputs": vars(args) | {"out": str(args.out), "steps_per_period": spp},
               "results": rows, "agreement": agree}
+    record["inputs"].pop("sweep_args", None)
+    record["inputs"].pop("no_sweep", None)
     args.out.write_text(json.dumps(record, indent=2))
     print(f"wrote {args.out}")
+    if not args.no_sweep:
+        import shlex
+
+        sys.path.insert(0, str(Path(__file__).parent))
+        import sweep_bench
+
+        print("\n--- frequency sweep against numba and scipy (benchmarks/sweep_bench.py) ---", flush=True)
+        sweep_bench.main(shlex.split(args.sweep_args))
 
 
 if __name__ == "__main__":
