@@ -24,19 +24,37 @@ Integration runs in the scaled variables of :mod:`gearjax.dynamics` (τ = ω_ref
 `rtol`/`atol` refer to a state of size O(1) (lengths in units of the backlash or static
 deflection).
 
-Gradients: by default (``transient_gradient="stop"``) the transient end state is
-passed through ``stop_gradient``, so derivatives are those of the window started from a frozen
-state. That equals the derivative of the periodic response only once the window is long against
-the slowest decay time, and for a window *mean* the error falls only like 1/(σ t_window) (measured:
-3.7e-3 relative with 4 periods, 3.9e-4 with 40, for a mode decaying at σ = 466 1/s with a 0.76 ms
-period). ``transient_gradient="periodic"`` fixes this for period-1 motion: the window start gets
-the implicit-function-theorem sensitivity of the fixed point of the one-period map,
-dy*/dθ = (I − ∂P/∂y)⁻¹ ∂P/∂θ (shooting; one extra period and a 2n-column forward Jacobian),
-which matched central differences to 3e-8 in the same case. ``"full"`` differentiates through the
-transient as well. The adaptive path uses ``diffrax.RecursiveCheckpointAdjoint`` (default) or
-``diffrax.ForwardMode`` (``adjoint="forward"``); the fixed path is a ``lax.scan`` with one
-``jax.checkpoint`` per period, so ``jax.grad`` and ``jax.jvp``/``jax.jacfwd`` both work. Gradients of
-chaotic or quasi-periodic responses are not meaningful; check `periodicity_error`.
+Gradients. The default, ``transient_gradient="periodic"``, gives the derivative of the periodic
+(period-1) steady response: the transient end state y_s is treated as the fixed point of the
+one-period map P, y* = P(y*, θ), and receives the implicit-function-theorem (shooting) sensitivity
+dy*/dθ = (I − ∂P/∂y)⁻¹ ∂P/∂θ (Keller 1977; Seydel, "Practical Bifurcation and Stability
+Analysis", 3rd ed. 2010, §7.3: the monodromy matrix ∂P/∂y of the shooting method). It is a
+``jax.custom_jvp`` (a ``jax.custom_vjp`` on the adaptive path with a reverse adjoint) whose value is
+the identity, so a plain forward call — and a ``vmap`` sweep — costs nothing extra; only a derivative
+pays one period's 2n-column forward Jacobian ∂P/∂y and one period's ∂P/∂θ. Its accuracy is set by
+how periodic the response is: `periodicity_error` = max|P(y_s) − y_s| / max|y_s| (scaled units) is
+measured from the window itself, and a derivative taken where it exceeds
+:data:`PERIODICITY_WARN` issues a ``UserWarning`` with advice (a longer transient, a check for
+period-n/chaotic motion, or ``"full"``). A bug of earlier versions: the former default ``"stop"``
+(transient end state a constant) gave gradients with respect to the ring and carrier support
+stiffnesses 4–8× the finite-difference value on a lightly damped stage, without a word; the
+error of a window *mean* falls only like 1/(σ t_window) (measured: 3.7e-3 relative with 4 periods,
+3.9e-4 with 40, for a mode decaying at σ = 466 1/s with a 0.76 ms period). ``"stop"`` remains
+available (cheapest, exact only for a window long against the slowest decay time); ``"full"``
+differentiates through the transient as well (the exact derivative of the whole finite run, memory
+and time growing with the transient). The adaptive path uses ``diffrax.RecursiveCheckpointAdjoint``
+(default) or ``diffrax.ForwardMode`` (``adjoint="forward"``); the fixed path is a ``lax.scan`` with
+one ``jax.checkpoint`` per period (bounded memory for long windows), so ``jax.grad`` and
+``jax.jvp``/``jax.jacfwd`` both work. Gradients of chaotic or quasi-periodic responses are not
+meaningful.
+
+Fixed-step accuracy. The fixed RK4 step is chosen so that ρ·h ≤ `stability`. RK4's local phase
+error on a mode of rate ω is ≈ (ωh)⁵/120 per step (Hairer, Nørsett & Wanner, "Solving Ordinary
+Differential Equations I", 2nd ed. 1993, §IV.2 stability function R(z) = Σ_{k≤4} z^k/k!), so the
+default 1 keeps the fastest mode within ~1 % per step; values above :data:`STABILITY_ACCURATE` (1)
+warn, and values beyond RK4's stability boundary on the imaginary axis, 2√2 ≈ 2.83, are refused
+(a run that does not diverge there is still wrong: measured 12 % on a dynamic load-sharing
+coefficient at ρ·h = 10).
 
 Failures: with ``check=True`` (default) a run that reaches `max_steps` raises ``RuntimeError``
 saying so ("max_steps"), and a run whose state (or vector field at the last state) is not finite
@@ -47,6 +65,7 @@ this under ``vmap`` and report failed lanes afterwards (diffrax #467).
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from typing import Any
@@ -73,7 +92,8 @@ from .dynamics import (
 )
 from .model import GearTrainModel
 
-__all__ = ["RK4", "SimulationResult", "simulate", "fixed_step_count", "mesh_period", "STATUS"]
+__all__ = ["RK4", "SimulationResult", "simulate", "fixed_step_count", "mesh_period", "STATUS",
+           "PERIODICITY_WARN", "STABILITY_ACCURATE", "STABILITY_MAX"]
 
 STATUS = {0: "ok", 1: "max_steps reached", 2: "non-finite state", 3: "solver failure"}
 
@@ -81,6 +101,19 @@ STATUS = {0: "ok", 1: "max_steps reached", 2: "non-finite state", 3: "solver fai
 #: and reported with the non-finite status: an explicit fixed step beyond its stability limit grows
 #: by ~10–100× per step and may still be finite when the run ends.
 DIVERGED = 1e12
+
+
+#: A derivative taken with ``transient_gradient="periodic"`` warns when the one-period residual
+#: max|P(y_s) − y_s| / max|y_s|, or the distance to the fixed point |(I − Φ)⁺(P(y_s) − y_s)| / max|y_s|
+#: (one Newton step of the shooting method), exceeds this: the start is then not the period-1 orbit.
+PERIODICITY_WARN = 1e-4
+
+#: ρ·h bound of the fixed RK4 step up to which the step is accurate (module docstring); above it
+#: :func:`simulate` and :func:`fixed_step_count` warn.
+STABILITY_ACCURATE = 1.0
+
+#: RK4's stability boundary on the imaginary axis, 2√2: a larger ρ·h bound is refused.
+STABILITY_MAX = 2.0 * math.sqrt(2.0)
 
 
 def _finite(x):
@@ -131,8 +164,9 @@ class SimulationResult(eqx.Module):
       periods after its start; the point after the last Poincaré sample).
     - `status`: int, 0 ok / 1 max_steps reached / 2 non-finite / 3 other failure (see `STATUS`).
     - `num_steps`: steps taken (transient + window; for the adaptive path, accepted + rejected).
-    - `periodicity_error`: with ``transient_gradient="periodic"``, max|P(y_s) − y_s| / max|y_s| of
-      the one-period map at the window start (scaled units); NaN otherwise.
+    - `periodicity_error`: max|P(y_s) − y_s| / max|y_s| of the one-period map at the window start
+      (scaled units, from the window itself: the state one period after its start): small for a
+      period-1 response, where the default gradient is that of the periodic orbit.
     - `dt`: the constant step [s] of the fixed path (NaN for adaptive runs);
       `steps_per_period`: its steps per period (static; 0 for adaptive runs).
     - `period` [s], `omega_ref` [rad/s], `length_scale` [m]: the window period and the scales used.
@@ -198,12 +232,30 @@ def fixed_step_count(
             "`steps_per_period` must be given when the model is traced (inside jit/grad/vmap): "
             "compute it outside with `fixed_step_count(model, ...)`."
         )
-    if not (stability > 0 and math.isfinite(stability)):
-        raise ValueError(f"`stability` must be finite and > 0; got {stability}.")
+    _check_stability(stability)
     T = float(mesh_period(model)) if period is None else float(period)
     rho = max_rate(model)
     steps = max(int(min_steps), int(math.ceil(rho * T / stability)))
     return int(n_per_period * math.ceil(steps / n_per_period))
+
+
+def _check_stability(stability) -> None:
+    """ValueError beyond RK4's stability boundary, a warning above the accuracy bound."""
+    if isinstance(stability, jax.core.Tracer):
+        return
+    st = float(stability)
+    if not (st > 0 and math.isfinite(st)):
+        raise ValueError(f"`stability` must be finite and > 0; got {stability}.")
+    if st > STABILITY_MAX:
+        raise ValueError(
+            f"`stability` (ρ·h bound of the fixed RK4 step) must be in (0, {STABILITY_MAX:.3f}] (RK4's "
+            f"stability boundary 2√2); got {st:g}. A larger step is unstable or, if it does not diverge, "
+            f"inaccurate (12 % off at 10). Use ≤ {STABILITY_ACCURATE:g} (default) for accurate results.")
+    if st > STABILITY_ACCURATE:
+        warnings.warn(
+            f"`stability` = {st:g} > {STABILITY_ACCURATE:g}: the fixed RK4 step is past its accuracy bound "
+            f"(phase error ≈ (ρh)⁵/120 per step on the fastest mode); results may be off by percent. "
+            f"Use stability ≤ {STABILITY_ACCURATE:g}, or method='adaptive'.", stacklevel=3)
 
 
 def _check_pos(name: str, value, *, allow_zero: bool = False, integer: bool = False):
@@ -255,25 +307,95 @@ def _status(result, finite) -> Array:
 _TRANSIENT_GRADIENTS = ("stop", "periodic", "full")
 
 
-def _periodic_sensitivity(period_map, y_s, system):
-    """Give the (stop-gradient) start state y_s the derivative of a period-1 orbit.
+def _warn_not_periodic(resid) -> None:
+    r = float(np.max(np.asarray(resid)))
+    if not (r <= PERIODICITY_WARN):
+        warnings.warn(
+            f"transient_gradient='periodic': the response is not period-1 at the window start "
+            f"(relative one-period residual or distance to the period-1 fixed point {r:.2e} > {PERIODICITY_WARN:g}), so this "
+            "gradient is not that of a periodic orbit and cannot be trusted. Lengthen the transient "
+            "(`n_transient`), check the motion type (gearjax.nonlinear.classify_motion: period-n, "
+            "quasi-periodic and chaotic responses have no meaningful gradient), pass `period` = the true "
+            "period for a period-n orbit, or use transient_gradient='full' for the derivative of the "
+            "finite run.", UserWarning, stacklevel=2)
 
-    For the period map P(y, θ) with fixed point y* = P(y*, θ), the implicit function theorem gives
-    dy*/dθ = (I − ∂P/∂y)⁻¹ ∂P/∂θ (shooting sensitivity). Returned is
-    y_s + A (P(y_s, θ) − stop_gradient(P(y_s, θ))) with A = stop_gradient((I − Φ)⁺), Φ = ∂P/∂y at
-    y_s (forward mode, 2n tangents): its value is y_s, its derivative A ∂P/∂θ. The pseudo-inverse
-    keeps rigid-body modes (eigenvalue 1 of Φ) from producing NaN. Also returns the periodicity
-    residual max|P(y_s) − y_s| / max|y_s| (scaled units): the derivative is that of the periodic
-    orbit only when this is small.
-    """
-    y_s = jax.lax.stop_gradient(y_s)
-    sys_c = jax.lax.stop_gradient(system)
-    phi = jax.jacfwd(lambda yy: period_map(yy, sys_c, True))(y_s)
-    amat = jax.lax.stop_gradient(jnp.linalg.pinv(jnp.eye(y_s.shape[0]) - phi, rtol=1e-12))
-    py = period_map(y_s, system, False)
-    corr = amat @ (py - jax.lax.stop_gradient(py))
-    resid = jnp.max(jnp.abs(jax.lax.stop_gradient(py) - y_s)) / jnp.maximum(jnp.max(jnp.abs(y_s)), jnp.finfo(y_s.dtype).tiny)
-    return y_s + corr, resid
+
+def _residual(py, y_s):
+    return jnp.max(jnp.abs(py - y_s)) / jnp.maximum(jnp.max(jnp.abs(y_s)), jnp.finfo(y_s.dtype).tiny)
+
+
+def _monodromy_inverse(pm_fwd, y_s, theta):
+    """A = (I − Φ)⁺, Φ = ∂P/∂y at y_s (forward mode, 2n tangents), and P(y_s). The
+    pseudo-inverse keeps rigid-body modes (eigenvalue 1 of Φ) from producing NaN."""
+    py, phi = jax.jvp(lambda yy: pm_fwd(yy, theta), (y_s,), (jnp.zeros_like(y_s),))[0], \
+        jax.jacfwd(lambda yy: pm_fwd(yy, theta))(y_s)
+    amat = jnp.linalg.pinv(jnp.eye(y_s.shape[0]) - phi, rtol=1e-12)
+    # distance to the fixed point (one Newton step of the shooting method), relative: the larger of
+    # it and the residual decides the warning (a slow mode makes a small residual a far start)
+    dist = jnp.max(jnp.abs(amat @ (py - y_s))) / jnp.maximum(jnp.max(jnp.abs(y_s)), jnp.finfo(y_s.dtype).tiny)
+    jax.debug.callback(_warn_not_periodic, jnp.maximum(_residual(py, y_s), dist))
+    return amat
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _orbit_start_jvp_c(pm, y_s, theta, consts):
+    del pm, theta, consts
+    return y_s
+
+
+@_orbit_start_jvp_c.defjvp
+def _orbit_start_jvp_rule(pm, primals, tangents):
+    y_s, theta, consts = primals
+    _, dtheta, _ = tangents
+    amat = _monodromy_inverse(lambda yy, th: pm(yy, th, *consts), y_s, theta)
+    _, dpy = jax.jvp(lambda th: pm(y_s, th, *consts), (theta,), (dtheta,))
+    return y_s, amat @ dpy
+
+
+def _orbit_start_jvp(pm, y_s, theta):
+    """The window start y_s with the derivative of a period-1 orbit, forward-mode rule.
+
+    For the period map P(y, θ) with fixed point y* = P(y*, θ) the implicit function theorem gives
+    dy*/dθ = (I − ∂P/∂y)⁻¹ ∂P/∂θ (shooting sensitivity; Keller 1977, Seydel 2010 §7.3). The value
+    is y_s itself (no cost without a derivative); the tangent is A ∂P/∂θ·dθ. Reverse mode
+    transposes the tangent (one period's VJP), so `pm(y, theta)` must be differentiable in both
+    modes (the fixed path's ``lax.scan``). Values `pm` closes over (traced under ``jit``) are
+    passed explicitly (``jax.closure_convert``); their derivatives are not followed."""
+    pmc, consts = jax.closure_convert(pm, y_s, theta)
+    consts = tuple(jax.lax.stop_gradient(c) for c in consts)
+    return _orbit_start_jvp_c(pmc, y_s, theta, consts)
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(0, 1))
+def _orbit_start_vjp_c(pm_fwd, pm_rev, y_s, theta, c_fwd, c_rev):
+    del pm_fwd, pm_rev, theta, c_fwd, c_rev
+    return y_s
+
+
+def _orbit_start_vjp_fwd(pm_fwd, pm_rev, y_s, theta, c_fwd, c_rev):
+    del pm_rev
+    amat = _monodromy_inverse(lambda yy, th: pm_fwd(yy, th, *c_fwd), y_s, theta)
+    return y_s, (amat, y_s, theta, c_fwd, c_rev)
+
+
+def _orbit_start_vjp_bwd(pm_fwd, pm_rev, res, ct):
+    del pm_fwd
+    amat, y_s, theta, c_fwd, c_rev = res
+    _, vjp = jax.vjp(lambda th: pm_rev(y_s, th, *c_rev), theta)
+    (ct_theta,) = vjp(amat.T @ ct)
+    zeros = lambda tree: jax.tree_util.tree_map(jnp.zeros_like, tree)  # noqa: E731
+    return jnp.zeros_like(y_s), ct_theta, zeros(c_fwd), zeros(c_rev)
+
+
+_orbit_start_vjp_c.defvjp(_orbit_start_vjp_fwd, _orbit_start_vjp_bwd)
+
+
+def _orbit_start_vjp(pm_fwd, pm_rev, y_s, theta):
+    """As :func:`_orbit_start_jvp`, reverse-mode rule (adaptive path with a reverse adjoint):
+    `pm_fwd` is differentiated in forward mode for Φ, `pm_rev` in reverse mode for ∂P/∂θᵀ."""
+    pf, cf = jax.closure_convert(pm_fwd, y_s, theta)
+    pr, cr = jax.closure_convert(pm_rev, y_s, theta)
+    return _orbit_start_vjp_c(pf, pr, y_s, theta, tuple(cf), tuple(cr))
 
 
 @eqx.filter_jit
@@ -285,24 +407,24 @@ def _core_fixed(system: DynamicSystem, y0, h, n_tr: int, n_periods: int, n_pp: i
     if solver is None:
         # classical RK4 written out (the `RK4` tableau): ~2x faster per step than driving
         # diffrax's generic RK `step` (measured 1.0 vs 2.2 µs/step, 5-dof stage, 1 CPU core)
-        def step(sys, y, tau):
+        def step(sys, y, tau, hh):
             k1 = vector_field(tau, y, sys)
-            k2 = vector_field(tau + 0.5 * h, y + (0.5 * h) * k1, sys)
-            k3 = vector_field(tau + 0.5 * h, y + (0.5 * h) * k2, sys)
-            k4 = vector_field(tau + h, y + h * k3, sys)
-            return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k2 = vector_field(tau + 0.5 * hh, y + (0.5 * hh) * k1, sys)
+            k3 = vector_field(tau + 0.5 * hh, y + (0.5 * hh) * k2, sys)
+            k4 = vector_field(tau + hh, y + hh * k3, sys)
+            return y + (hh / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     else:
-        def step(sys, y, tau):
-            y1, _, _, _, _ = solver.step(term, tau, tau + h, y, sys, None, False)
+        def step(sys, y, tau, hh):
+            y1, _, _, _, _ = solver.step(term, tau, tau + hh, y, sys, None, False)
             return y1
 
     # Time from an integer step counter: step i starts at τ = i·h (one rounding), so no rounding
     # accumulates over a long transient (τ += h drifted by ~1e-11 relative after 1.6e6 steps) and
     # the samples fall on t_s + k·T/n_pp to the last bits.
-    def run_steps(sys, y, i0, nsteps):
+    def run_steps(sys, y, i0, nsteps, hh=h):
         def body(carry, _):
             yy, i = carry
-            return (step(sys, yy, i * h), i + 1), None
+            return (step(sys, yy, i * hh, hh), i + 1), None
 
         (y, _), _ = jax.lax.scan(body, (y, jnp.asarray(i0)), None, length=nsteps)
         return y
@@ -317,12 +439,13 @@ def _core_fixed(system: DynamicSystem, y0, h, n_tr: int, n_periods: int, n_pp: i
     else:
         y = y0
     finite_tr = _finite(y)
-    periodicity = jnp.asarray(jnp.nan)
-    if transient_gradient == "periodic":
-        def pmap(yy, ss, _fwd):
-            return run_steps(ss, yy, n_tr, sp)
+    if transient_gradient == "periodic" and n_tr > 0:  # no transient: the run from y0 as it is
+        sys_dyn, sys_static = eqx.partition(system, eqx.is_inexact_array)
 
-        y, periodicity = _periodic_sensitivity(pmap, y, system)
+        def pmap(yy, theta):
+            return run_steps(eqx.combine(theta[0], sys_static), yy, n_tr, sp, theta[1])
+
+        y = _orbit_start_jvp(pmap, jax.lax.stop_gradient(y), (sys_dyn, h))
 
     @jax.checkpoint
     def period_body(yy, k):
@@ -336,6 +459,8 @@ def _core_fixed(system: DynamicSystem, y0, h, n_tr: int, n_periods: int, n_pp: i
 
     y_end, ys = jax.lax.scan(period_body, y, jnp.arange(n_periods))
     ys = ys.reshape((n_periods * n_pp, -1))
+    y_one = ys[n_pp] if n_periods > 1 else y_end  # one period after the window start
+    periodicity = jax.lax.stop_gradient(_residual(y_one, ys[0]))
     idx = jnp.arange(n_periods * n_pp)
     taus = (n_tr + idx * stride) * h
     tau_end = (n_tr + n_periods * sp) * h
@@ -349,7 +474,8 @@ def _core_fixed(system: DynamicSystem, y0, h, n_tr: int, n_periods: int, n_pp: i
 
 @eqx.filter_jit
 def _core_adaptive(system: DynamicSystem, y0, tau_s, tau_grid, tau_end, solver, controller_tr,
-                   controller_st, max_steps: int, adjoint, transient_gradient: str, dt0, tau_period):
+                   controller_st, max_steps: int, adjoint, transient_gradient: str, dt0, tau_period,
+                   tau_w0):
     term = dfx.ODETerm(vector_field)
     stop_transient = transient_gradient != "full"
     if controller_tr is not None:
@@ -377,23 +503,36 @@ def _core_adaptive(system: DynamicSystem, y0, tau_s, tau_grid, tau_end, solver, 
         failed_tr = jnp.asarray(False)
         t_tr = tau_s
 
-    periodicity = jnp.asarray(jnp.nan)
-    if transient_gradient == "periodic":
-        def pmap(yy, ss, fwd):
-            sol_p = dfx.diffeqsolve(
-                term, solver, tau_s, tau_s + tau_period, dt0, yy, ss, saveat=dfx.SaveAt(t1=True),
-                stepsize_controller=controller_st, max_steps=max_steps, throw=False,
-                adjoint=dfx.ForwardMode() if fwd else adjoint,
-            )
-            return sol_p.ys[-1]
+    if transient_gradient == "periodic" and controller_tr is not None:
+        sys_dyn, sys_static = eqx.partition(system, eqx.is_inexact_array)
 
-        y_s, periodicity = _periodic_sensitivity(pmap, y_s, system)
+        def make_pmap(adj):
+            def pmap(yy, theta):
+                dyn, t0, tp = theta
+                sol_p = dfx.diffeqsolve(
+                    term, solver, t0, t0 + tp, dt0, yy, eqx.combine(dyn, sys_static),
+                    saveat=dfx.SaveAt(t1=True), stepsize_controller=controller_st, max_steps=max_steps,
+                    throw=False, adjoint=adj,
+                )
+                return sol_p.ys[-1]
+            return pmap
 
-    saveat = dfx.SaveAt(subs=[dfx.SubSaveAt(ts=tau_grid), dfx.SubSaveAt(t1=True)])
+        theta = (sys_dyn, jnp.asarray(tau_s, dtype=float), jnp.asarray(tau_period, dtype=float))
+        y_s0 = jax.lax.stop_gradient(y_s)
+        if isinstance(adjoint, dfx.ForwardMode):
+            y_s = _orbit_start_jvp(make_pmap(adjoint), y_s0, theta)
+        else:
+            y_s = _orbit_start_vjp(make_pmap(dfx.ForwardMode()), make_pmap(adjoint), y_s0, theta)
+
+    tau_p = jnp.reshape(tau_w0 + tau_period, (1,))
+    saveat = dfx.SaveAt(subs=[dfx.SubSaveAt(ts=tau_grid), dfx.SubSaveAt(t1=True),
+                              dfx.SubSaveAt(ts=jnp.concatenate([jnp.reshape(tau_w0, (1,)), tau_p]))])
     sol = dfx.diffeqsolve(
         term, solver, tau_s, tau_end, dt0, y_s, system, saveat=saveat,
         stepsize_controller=controller_st, max_steps=max_steps, throw=False, adjoint=adjoint,
     )
+    y_w = sol.ys[2]
+    periodicity = jax.lax.stop_gradient(_residual(y_w[1], y_w[0]))
     ys, y_last = sol.ys[0], sol.ys[1][-1]
     t_last = sol.ts[1][-1]
     f_last = vector_field(t_last, y_last, system)
@@ -486,7 +625,7 @@ def simulate(
     steps_per_period: int | None = None,
     stability: float = 1.0,
     adjoint: str | dfx.AbstractAdjoint = "recursive",
-    transient_gradient: str = "stop",
+    transient_gradient: str = "periodic",
     scaled: bool = True,
     omega_ref: ArrayLike | None = None,
     length_scale: ArrayLike | None = None,
@@ -515,15 +654,19 @@ def simulate(
     - `rtol`, `atol`: PID tolerances on the scaled state (adaptive/implicit); `max_steps` per solve
       (default from an estimate of the steps needed); `dt0` initial scaled step (None: automatic).
     - `steps_per_period`: fixed path, steps per period (default :func:`fixed_step_count` with
-      `stability` = ρ·h bound).
+      `stability` = ρ·h bound; see the module docstring on accuracy).
     - `adjoint`: "recursive" (``RecursiveCheckpointAdjoint``), "forward" (``ForwardMode``) or a
       diffrax adjoint (adaptive/implicit only).
-    - `transient_gradient`: how derivatives treat the transient. "stop" (default): the transient end
-      state is a constant (``stop_gradient``; exact for the periodic response only once the window
-      is long against the slowest decay time). "periodic": the window start gets the sensitivity of
-      a period-1 orbit by implicit differentiation of the one-period map (one extra period and a
-      2n-tangent Jacobian; see `periodicity_error` in the result). "full": differentiate through
+    - `transient_gradient`: how derivatives treat the transient. "periodic" (default): the window
+      start gets the sensitivity of a period-1 orbit by implicit differentiation of the one-period
+      map (free without a derivative; a derivative costs one period's 2n-tangent Jacobian and one
+      period's parameter derivative, and warns when `periodicity_error` > :data:`PERIODICITY_WARN`;
+      without a transient the window is the run from `y0` and is differentiated as it is).
+      "stop": the transient end state is a constant (``stop_gradient``; exact for the periodic
+      response only once the window is long against the slowest decay time: 4–8× wrong for support
+      stiffnesses of a lightly damped stage with a short window). "full": differentiate through
       the transient too (the exact derivative of the whole finite run).
+    - `stability`: ρ·h bound of the fixed step, in (0, 2√2]; above 1 it warns (accuracy).
     - `scaled`, `omega_ref`, `length_scale`: the non-dimensionalisation (see
       :mod:`gearjax.dynamics`); `scaled=False` integrates in physical units (testing only: the
       tolerances then mix metres and seconds).
@@ -677,10 +820,11 @@ def simulate(
     # Nothing traced → no derivative can be asked for, so the transient need not be a separate
     # solve (halves the compile time): one solve from 0 that saves only in the window.
     fuse = (
-        has_transient and transient_gradient == "stop"
+        has_transient and transient_gradient in ("stop", "periodic")
         and is_concrete(model, y0s, t_s, T, t_grid, rtol, atol)
     )
     tau_s = w * t_s
+    tau_w0 = tau_s  # the window start (the solve below may start at 0 when fused)
     if fuse:
         tau_s = jnp.zeros_like(tau_s)
         ctrl_tr = None
@@ -696,7 +840,7 @@ def simulate(
                     max_steps = min(2**23, 8 * max_steps)
     taus, ys, tau_end, y_end, status, nsteps, per = _core_adaptive(
         system, y0s, tau_s, w * t_grid, w * t_end, solver_, ctrl_tr, ctrl_st, int(max_steps),
-        adjoint_, transient_gradient, dt0_, w * T,
+        adjoint_, transient_gradient, dt0_, w * T, tau_w0,
     )
     res = _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, per, dt=h_t, period=T,
                     steps_per_period=sp, n_periods=n_periods, n_per_period=n_pp_res)

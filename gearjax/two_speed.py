@@ -49,6 +49,14 @@ load comes from the sun force F_s (Table 1; default, ``load_from="sun_force"``) 
 clamp force F_n is the one that makes the slipping torque equal T_c, or the clamp force is given
 (Table 1's F_cl, ``load_from="clutch"``) and the torques follow from the clutch.
 
+The friction coefficient therefore acts on the dynamics only with ``load_from="clutch"``: with
+``"sun_force"`` the clamp force is solved as F_n = T_c / (torque per newton at μ), so a change of μ
+is undone by F_n and every load, the slipping torque and the stick–slip law's slope (e T_s/v with
+μ_s/μ_d fixed) stay the same — a design study of μ must fix the clamp force. With
+``load_from="clutch"`` the slipping torque T_cl = (2/3) μ_d n F_n (R_o³ − R_i³)/(R_o² − R_i²)
+(eq 6) sets T_c = T_cl, T_s = T_c/(i0 − 1), T_r = −i0 T_s: every load is proportional to μ_d
+(``optim.variables``' ``clutch.mu`` scales μ and the loads together on an assembled model).
+
 Dimensionless excitation frequency (the paper's ω_h): ω_h = 2π f_m / ω_n with the reference
 natural frequency of the sun–planet-1 mesh, ω_n = √(K_sp1/m_e), m_e = 1/(r_bs²/J_s + r_bp1²/J_p1)
 (the paper's "ω_n" / time scale of eq 7). Given ω_h, the slip follows: σ = ω_h ω_n / Z_r.

@@ -1,6 +1,5 @@
 """optim: bounded design variables, gradient of the objective, and an optax run that improves it."""
 
-import math
 import warnings
 
 import jax
@@ -52,3 +51,101 @@ def test_minimise_softens_the_sun_support_and_improves_sharing(problem, capsys):
     assert best < first["objective"] - 0.03
     assert res.design["k_sun"] < 1e9
     assert "[optim] step" in capsys.readouterr().out  # progress is shown
+
+
+# ------------------------------------------------------------------ declarative problems (optim.problem)
+import jax.numpy as jnp  # noqa: E402
+import optax  # noqa: E402
+
+from optim import objectives as objs  # noqa: E402
+from optim.loop import multistart, optimise  # noqa: E402
+from optim.problem import Problem  # noqa: E402
+from optim.variables import OptimisationInputError, Variable  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def small():
+    from test_gradients import small_stage
+
+    return small_stage()
+
+
+def _kvars(start=(5e7, 1e8)):
+    return [Variable("sun.radial_stiffness", 1e6, 1e9, start=start[0]),
+            Variable("carrier.radial_stiffness", 1e6, 1e9, start=start[1])]
+
+
+def test_bad_input_errors_name_the_item(small):
+    with pytest.raises(OptimisationInputError, match=r"'planet\.radial_stiffness'.*unknown member 'planet'"):
+        Problem(small, [Variable("planet.radial_stiffness", 1e6, 1e9)], objs.static_lsc())
+    with pytest.raises(OptimisationInputError, match="unknown quantity 'stiffnes'"):
+        Variable("sun.stiffnes", 1e6, 1e9)
+    with pytest.raises(OptimisationInputError, match=r"'sun\.radial_stiffness'.*reversed.*lower 1e\+09 must be < upper 1e\+06"):
+        Variable("sun.radial_stiffness", 1e9, 1e6)
+    with pytest.raises(OptimisationInputError, match=r"start 2e\+09 must lie strictly inside its bounds"):
+        Variable("sun.radial_stiffness", 1e6, 1e9, start=2e9)
+    with pytest.raises(OptimisationInputError, match="unknown clutch"):
+        Problem(small, [Variable("clutch.mu", 0.05, 0.3)], objs.static_lsc())
+
+    def nan_grad(model, run):  # finite value, NaN derivative: sqrt at 0 times a zero inner slope
+        return jnp.sqrt(jnp.abs(model.stiffness[0, 0] - jax.lax.stop_gradient(model.stiffness[0, 0]))) + 1.0
+
+    prob = Problem(small, _kvars(), nan_grad, simulate=dict(method="adaptive"))
+    with pytest.raises(OptimisationInputError, match=r"non-finite gradient with respect to \['sun\.radial_stiffness'"):
+        optimise(prob, steps=1, progress=False)
+
+
+def test_bounds_reparameterisation_round_trip():
+    v = Variable("sun.radial_stiffness", 1e6, 1e10, start=3e8)
+    assert v.scale_ == "log"
+    np.testing.assert_allclose(float(v.to_physical(v.to_unconstrained())), 3e8, rtol=1e-12)
+    assert float(v.to_physical(-40.0)) == pytest.approx(1e6, rel=1e-12)
+    assert float(v.to_physical(40.0)) == pytest.approx(1e10, rel=1e-12)
+    assert 1e6 < float(v.to_physical(-5.0)) and float(v.to_physical(5.0)) < 1e10
+    m = Variable("clutch.mu", 0.11, 0.17)
+    assert m.scale_ == "sigmoid" and m.start_ == pytest.approx(0.14)
+    assert Variable.parse("sun.radial_stiffness=2e8:1e6:1e10").start_ == 2e8
+
+
+def test_multistart_vmap_equals_one_by_one(small):
+    """vmap over starts gives the iterates of the starts run one by one. Objective: a known
+    quadratic in log stiffness, minimum at (3e7, 2e8), read from the designed model's K_s."""
+    i, j = small.dof_labels.index("sun.x"), small.dof_labels.index("carrier.x")
+    ks, kc = float(small.stiffness[i, i]), float(small.stiffness[j, j])  # before the variables
+
+    def bowl(model, run):
+        del run
+        return jnp.log((model.stiffness[i, i] - ks) / 3e7) ** 2 + jnp.log((model.stiffness[j, j] - kc) / 2e8) ** 2
+
+    prob = Problem(small, _kvars(), bowl, simulate=dict(method="adaptive"))
+    starts = np.array([[5e7, 1e8], [5e8, 2e7], [2e6, 8e8]])
+    many = multistart(prob, starts, steps=30, optimizer=optax.adam(0.3))
+    for row, m in zip(starts, many):
+        one = optimise(prob, steps=30, optimizer=optax.adam(0.3), start=row, progress=False, mode="reverse")
+        assert [h["objective"] for h in m.history] == pytest.approx([h["objective"] for h in one.history], rel=1e-9, abs=1e-14)
+        for k in one.values:
+            assert m.values[k] == pytest.approx(one.values[k], rel=1e-9)
+        assert one.objective < 0.05 * one.initial_objective
+
+
+def test_optimum_resimulates_with_plain_simulate_and_saves(small, tmp_path):
+    sim = dict(method="fixed", n_transient=200, n_periods=2, saveat="dense", n_per_period=8)
+    prob = Problem(small, _kvars(), objs.dynamic_lsc(), simulate=sim)
+    res = optimise(prob, steps=1, learning_rate=0.3, progress=False)
+    again = prob.resimulate([res.values[v.path] for v in prob.variables])
+    assert again == pytest.approx(res.objective, abs=1e-6)
+    doc = __import__("json").loads(res.save(tmp_path / "r.json", prob).read_text())
+    assert doc["gearjax_version"] and doc["problem"]["variables"][0]["path"] == "sun.radial_stiffness"
+    assert doc["problem"]["simulate"]["steps_per_period"] == prob.simulate_options["steps_per_period"]
+
+
+def test_cli_optimise_bad_variables_are_one_line_errors(capsys, tmp_path):
+    from gearjax.cli import main
+
+    rc = main(["optimise", "--preset", "ngw3-sugar-mill", "--vars", "sun.radial_stiffness=1e9:1e6",
+               "--steps", "1", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "sun.radial_stiffness" in err and "reversed" in err
+    rc = main(["optimise", "--preset", "ngw3-sugar-mill", "--vars", "sun.radial_stiffness=1e8:1e6:1e10",
+               "--objective", "nope", "--out", str(tmp_path / "o")])
+    assert rc == 2 and "--objective" in capsys.readouterr().err

@@ -294,3 +294,14 @@ def test_forward_and_reverse_gradients_agree():
     g_fwd = jax.jacfwd(obj)(k0, "forward")
     assert np.isfinite(float(g_rev))
     assert float(g_fwd) == pytest.approx(float(g_rev), rel=1e-6)
+
+
+def test_fixed_step_stability_beyond_accuracy_warns_and_beyond_rk4_limit_is_refused():
+    """Issue 9: ρ·h = 10 gave a 12 % wrong result silently. Above 1 warns, above 2√2 (RK4's
+    stability boundary on the imaginary axis) is refused, naming the parameter and its range."""
+    model = make_gear_pair(zeta=0.05)
+    with pytest.raises(ValueError, match=r"`stability`.*\(0, 2\.828\]"):
+        fixed_step_count(model, stability=10.0)
+    with pytest.warns(UserWarning, match="accuracy bound"):
+        fixed_step_count(model, stability=2.0)
+    assert fixed_step_count(model, stability=2.0) < fixed_step_count(model, stability=1.0)

@@ -1,0 +1,110 @@
+"""``gearjax optimise``: gradient-based design optimisation of one stage of a config or preset
+through the solver (:mod:`optim`): declarative variables, a smooth objective, optax Adam."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from .common import Progress, UserError, _print_json, add_output_args, prepare_out_dir
+
+EPILOG = """variables (--vars, comma separated): PATH=START:LOWER:UPPER or PATH=LOWER:UPPER
+  sun.radial_stiffness, ring.radial_stiffness, carrier.radial_stiffness  [N/m, log-scaled]
+  sun-planet.damping, ring-planet.damping                                [N s/m, log-scaled]
+objectives (--objective): dynamic_lsc, static_lsc, peak_to_peak_force, dynamic_factor, rms_te
+
+example:
+  gearjax optimise --preset ngw3-sugar-mill --stage I --vars sun.radial_stiffness=1e8:1e6:1e10 \\
+      --objective dynamic_lsc --steps 10 --out opt1 --json
+"""
+
+
+def add_subcommands(sub) -> None:
+    p = sub.add_parser("optimise", help="gradient-based design optimisation through the solver",
+                       description="Minimise a smooth dynamic (or quasi-static) objective of one stage over "
+                                   "declarative design variables with exact gradients through the solver "
+                                   "(optax Adam); the result (config, version, history, optimum) goes to --out DIR.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("config", nargs="?", help="CONFIG.toml (a geometric system with [[stage]])")
+    p.add_argument("--preset", help="preset name (see `gearjax presets`)")
+    p.add_argument("--stage", help="stage name (default the first)")
+    p.add_argument("--vars", required=True, help="design variables, comma separated (see below)")
+    p.add_argument("--objective", default="dynamic_lsc", help="objective name (default dynamic_lsc)")
+    p.add_argument("--steps", type=int, default=10, help="optimiser steps, 0..1000 (default 10)")
+    p.add_argument("--learning-rate", type=float, default=0.2, help="Adam step on the unconstrained variables")
+    p.add_argument("--pin-error-um", type=float, default=20.0,
+                   help="tangential pin-hole error of planet 1 [µm] (default 20; 0 for none)")
+    p.add_argument("--transient", type=int, default=40, help="transient periods (default 40)")
+    p.add_argument("--periods", type=int, default=2, help="steady-state window periods (default 2)")
+    add_output_args(p, out_required=True, plot=False)
+    p.set_defaults(func=cmd_optimise)
+
+
+def cmd_optimise(args) -> int:
+    from optim.loop import optimise
+    from optim.objectives import OBJECTIVES
+    from optim.specs import problem_from_spec
+    from optim.variables import OptimisationInputError, Variable
+
+    if (args.config is None) == (args.preset is None):
+        raise UserError("give exactly one of CONFIG or --preset NAME")
+    if not (0 <= args.steps <= 1000):
+        raise UserError(f"`--steps` must be an integer in [0, 1000], got {args.steps}")
+    if args.objective not in OBJECTIVES or args.objective == "vibration_amplitude":
+        raise UserError(f"`--objective` {args.objective!r} unknown; valid: "
+                        f"{sorted(k for k in OBJECTIVES if k != 'vibration_amplitude')}")
+    if not (math.isfinite(args.learning_rate) and args.learning_rate > 0):
+        raise UserError(f"`--learning-rate` must be > 0, got {args.learning_rate}")
+    for flag, v in (("--transient", args.transient), ("--periods", args.periods)):
+        if not 0 <= v <= 10000 or (flag == "--periods" and v < 1):
+            raise UserError(f"`{flag}` = {v} is out of range")
+    out = prepare_out_dir(args.out)
+    try:
+        variables = [Variable.parse(t) for t in args.vars.split(",") if t.strip()]
+        spec = {"train": "stage", "stage": args.stage,
+                "variables": [v.to_dict() for v in variables], "objective": args.objective,
+                "simulate": {"method": "fixed", "n_transient": args.transient, "n_periods": args.periods,
+                             "saveat": "dense", "n_per_period": 16}}
+        if args.preset:
+            spec["preset"] = args.preset
+        else:
+            spec["config"] = args.config
+        if args.pin_error_um:
+            spec["pin_errors"] = [[args.pin_error_um * 1e-6, 0.0]]
+        problem = _problem(spec, problem_from_spec)
+        with Progress("optimise", total=args.steps + 1, quiet=args.quiet or args.json) as prog:
+            run = optimise(problem, steps=args.steps, learning_rate=args.learning_rate,
+                           progress=lambda e: prog.update(note=f"objective {e['objective']:.6g}"))
+    except OptimisationInputError as exc:
+        raise UserError(str(exc)) from None
+    path = run.save(out / "optimise.json", problem)
+    res = {"initial_objective": run.initial_objective, "final_objective": run.objective, "variables": run.values,
+           "evaluations": run.evaluations, "gradient_mode": run.gradient_mode, "result": str(path)}
+    if args.json:
+        _print_json(res)
+    elif not args.quiet:
+        print(f"objective {run.initial_objective:.6g} → {run.objective:.6g} in {run.evaluations} evaluations")
+        for k, v in run.values.items():
+            print(f"  {k} = {v:.6g}")
+        print(f"result: {path}")
+    return 0
+
+
+def _problem(spec, problem_from_spec):
+    """Build the problem; a config's stage count of planets sizes the pin-error table."""
+    from gearjax import config
+
+    cfg = config.load_preset(spec["preset"]) if "preset" in spec else config.load_preset_or_file(spec["config"])
+    if "pin_errors" in spec:
+        st = cfg.get("stage")
+        if isinstance(st, list):
+            name = spec.get("stage") or str(st[0].get("name"))
+            n = next((int(s.get("n_planets", 3)) for s in st if str(s.get("name")) == name), None)
+            if n is None:
+                raise UserError(f"--stage {name!r}: no such stage (stages: {[str(s.get('name')) for s in st]})")
+        else:
+            n = int(st.get("n_planets", 3)) if isinstance(st, dict) else 3
+        pins = [[0.0, 0.0] for _ in range(n)]
+        pins[0] = spec["pin_errors"][0]
+        spec["pin_errors"] = pins
+    return problem_from_spec(spec)

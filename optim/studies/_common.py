@@ -1,0 +1,60 @@
+"""Shared pieces of the studies: output, figures, the before/after load sharing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def write(out: Path, name: str, doc: dict) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    p = out / f"{name}.json"
+    p.write_text(json.dumps(doc, indent=2, default=lambda o: np.asarray(o).tolist()))
+    return p
+
+
+def figure(out: Path, name: str, history: list[dict], before: np.ndarray | None, after: np.ndarray | None,
+           *, title: str, ylabel: str = "objective", bars_label: str = "planet mesh force / ideal") -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = 2 if before is not None else 1
+    fig, axes = plt.subplots(1, n, figsize=(5 * n, 3.6))
+    axes = np.atleast_1d(axes)
+    axes[0].plot([h["step"] for h in history], [h["objective"] for h in history], "o-")
+    axes[0].set_xlabel("optimiser step")
+    axes[0].set_ylabel(ylabel)
+    axes[0].set_title(title, fontsize=9)
+    if before is not None:
+        k = np.arange(len(before))
+        axes[1].bar(k - 0.2, before, 0.4, label="start")
+        axes[1].bar(k + 0.2, after, 0.4, label="optimum")
+        axes[1].axhline(1.0, color="k", lw=0.5)
+        axes[1].set_xticks(k, [f"planet {i + 1}" for i in k])
+        axes[1].set_ylabel(bars_label)
+        axes[1].set_ylim(min(0.8, float(np.min(before)) - 0.02), max(1.2, float(np.max(before)) + 0.02))
+        axes[1].legend(fontsize=8)
+        axes[1].set_title("peak planet load over the window", fontsize=9)
+    fig.tight_layout()
+    p = out / f"{name}.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
+
+
+def planet_peak_share(problem, values) -> np.ndarray:
+    """Peak over the window of each sun–planet mesh force / the mean planet force (the per-planet
+    load-sharing coefficient, Sun, Wu, Yan & Zhao eq 1)."""
+    import jax.numpy as jnp
+
+    from gearjax import analysis
+
+    md = problem.designed([jnp.asarray(v) for v in values])
+    r = problem.run(md, check=True)
+    idx = analysis.planet_meshes(md, kind="sun-planet")
+    f = np.asarray(r.mesh_force)[:, list(idx)]
+    return f.max(axis=0) / f.mean()

@@ -1,0 +1,82 @@
+"""Study (a): radial support stiffness of the sun and the carrier of the sugar-mill reducer's
+first stage (preset ``ngw3-sugar-mill``, stage I: 25/44/113 teeth, module 7 mm, 3 planets; Sun,
+Wu, Yan & Zhao) minimising the smooth dynamic load-sharing coefficient of its sun–planet meshes,
+under a stated pin-hole error: 20 µm tangential on planet 1 (the paper gives none; assumed).
+
+The stage is built alone (its input torque and speed from the train's operating point,
+600 kW at 1200 rpm; the train is statically determinate, so the stage's quasi-static loads are
+those inside the train), sun and carrier floating radially with the variables as their supports
+(log-scaled, 1e7–1e10 N/m, start 3e9 N/m — a stiff support of the order of the mesh stiffness — ζ = 0.02 bearing damping), mesh damping ζ = 0.05.
+Dynamic objective through ``simulate(method="fixed")`` with the default (periodic-orbit)
+gradient, reverse mode. Writes ``support_stiffness.json`` (config, version, history, optimum,
+the saved optimum re-simulated with plain ``simulate``) and ``support_stiffness.png``.
+
+Run: ``python -m optim.studies.support_stiffness --out out/study_a``
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from optim.loop import optimise
+from optim.specs import problem_from_spec
+
+from ._common import figure, planet_peak_share, write
+
+PIN_ERROR = 20e-6
+
+
+def spec(start=(3e9, 3e9), n_transient: int = 100):
+    return {
+        "train": "stage", "preset": "ngw3-sugar-mill", "stage": "I",
+        "pin_errors": [[PIN_ERROR, 0.0], [0.0, 0.0], [0.0, 0.0]], "damping_ratio": 0.05,
+        "variables": [{"path": "sun.radial_stiffness", "lower": 1e7, "upper": 1e10, "start": start[0]},
+                      {"path": "carrier.radial_stiffness", "lower": 1e7, "upper": 1e10, "start": start[1]}],
+        "objective": "dynamic_lsc",
+        "simulate": {"method": "fixed", "n_transient": n_transient, "n_periods": 2, "saveat": "dense",
+                     "n_per_period": 16},
+    }
+
+
+def problem_variables():
+    """The study's variables (with its start values)."""
+    from optim.specs import _variables
+
+    return _variables(spec())
+
+
+def run(out: Path, steps: int = 15, learning_rate: float = 0.3, mode: str = "reverse") -> dict:
+    from optim.loop import reproduce
+
+    problem = problem_from_spec(spec())
+    res = optimise(problem, steps=steps, learning_rate=learning_rate, mode=mode)
+    path = res.save(out / "support_stiffness.json", problem)
+    saved, again = reproduce(path)
+    start = [v.start_ for v in problem.variables]
+    best = [res.values[v.path] for v in problem.variables]
+    before, after = planet_peak_share(problem, start), planet_peak_share(problem, best)
+    fig = figure(out, "support_stiffness", res.history, before, after,
+                 title="Stage I sun + carrier support: dynamic LSC")
+    doc = {"initial_objective": res.initial_objective, "final_objective": res.objective,
+           "reduction": res.initial_objective - res.objective, "values": res.values,
+           "evaluations": res.evaluations, "resimulated_objective": again,
+           "resimulation_error": abs(again - saved), "peak_share_before": before, "peak_share_after": after,
+           "figure": str(fig), "result": str(path), "seconds": res.seconds}
+    write(out, "support_stiffness_summary", doc)
+    print(f"dynamic LSC {res.initial_objective:.5f} → {res.objective:.5f} ({res.evaluations} evaluations); "
+          f"re-simulated {again:.10f} (|Δ| = {abs(again - saved):.1e}); {res.values}")
+    return doc
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("out/study_a"))
+    ap.add_argument("--steps", type=int, default=15)
+    ap.add_argument("--learning-rate", type=float, default=0.3)
+    a = ap.parse_args(argv)
+    run(a.out, a.steps, a.learning_rate)
+
+
+if __name__ == "__main__":
+    main()
