@@ -32,12 +32,16 @@ _PUBLIC = {
     "static_equilibrium": "static", "static_load_sharing": "static",
     "natural_modes": "modal", "classify_modes": "modal",
     "load_sharing": "analysis", "dynamic_factor": "analysis", "spectrum": "analysis",
-    "sweep": "sweep", "continuation": "sweep", "SweepResult": "sweep",
+    "continuation": "sweep", "SweepResult": "sweep",
     "poincare_points": "nonlinear", "largest_lyapunov_exponent": "nonlinear", "classify_motion": "nonlinear",
 }
 
 
 def __getattr__(name: str):
+    if name == "sweep":  # the module is callable: gj.sweep(model, where, values, ...) runs gearjax.sweep.sweep
+        import importlib
+
+        return importlib.import_module(".sweep", __name__)
     module = _PUBLIC.get(name)
     if module is None:
         raise AttributeError(f"module 'gearjax' has no attribute {name!r}")
@@ -49,7 +53,7 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(list(globals()) + list(_PUBLIC))
+    return sorted(set(globals()) | set(_PUBLIC) | {"sweep"})
 
 
-__all__ = ["__version__", *_PUBLIC]
+__all__ = ["__version__", "sweep", *_PUBLIC]

@@ -78,6 +78,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import types
 import warnings
 from typing import Any, Callable
 
@@ -687,3 +688,14 @@ def continuation(
                               RuntimeWarning, stacklevel=2)
             prev = None
     return _assemble(model, v, pieces, spp_all, n_periods, n_pp)
+
+
+class _CallableModule(types.ModuleType):
+    """``gearjax.sweep(...)`` calls :func:`sweep`: the package attribute ``gearjax.sweep`` is this
+    module once it is imported, so the module itself forwards a call to the function of its name."""
+
+    def __call__(self, *args, **kwargs):
+        return sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -68,14 +68,14 @@ def test_lin_parker_modal_structure(N):
 
 
 def test_planet_modes_independent_of_planet_number():
-    """Lin & Parker 1999: planet-mode frequencies do not depend on N (for N ≥ 4)."""
+    """Lin & Parker 1999: planet-mode frequencies do not depend on N (for N ≥ 4). Six planets of this
+    example do not fit on its carrier (the neighbour condition refuses them), so N = 4 and 5."""
     f = {}
-    for N in (4, 5, 6):
+    for N in (4, 5):
         model, info = load_lumped_stage_preset("lin-parker-1999", n_planets=N)
         f[N] = [fr for fr, _ in mode_counts(classify_modes(model, natural_modes(model), info))["planet"]]
     np.testing.assert_allclose(f[4], f[5], rtol=1e-9)
-    np.testing.assert_allclose(f[4], f[6], rtol=1e-9)
-    assert len(f[6]) == 3
+    assert len(f[5]) == 3
 
 
 def test_modes_mass_normalised_and_jittable():
