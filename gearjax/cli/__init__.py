@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 import tomllib
 import warnings
@@ -110,12 +111,20 @@ def main(argv: list[str] | None = None) -> int:
             print(f"gearjax: error: internal error ({type(exc).__name__}: {_one_line(exc)}); "
                   "set GEARJAX_DEBUG=1 for the traceback and please report it", file=sys.stderr)
             return 1
-    seen = set()
-    for w in caught:  # one line per distinct model warning (e.g. a fit used out of its range)
+    seen: dict[str, int] = {}
+    for w in caught:  # one line per kind of model warning (the same text up to its numbers)
         text = " ".join(str(w.message).split())
-        if text not in seen and issubclass(w.category, UserWarning):
-            seen.add(text)
+        if not issubclass(w.category, UserWarning):
+            continue
+        key = re.sub(r"[-+]?\d+(\.\d*)?([eE][-+]?\d+)?", "#", text)
+        if key not in seen:
+            seen[key] = 1
             print(f"gearjax: warning: {text}", file=sys.stderr)
+        else:
+            seen[key] += 1
+    repeats = sum(n - 1 for n in seen.values())
+    if repeats:
+        print(f"gearjax: warning: ({repeats} more warning(s) of the kinds above, with other numbers)", file=sys.stderr)
     return rc
 
 

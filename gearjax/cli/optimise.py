@@ -34,7 +34,7 @@ def add_subcommands(sub) -> None:
     p.add_argument("--learning-rate", type=float, default=0.2, help="Adam step on the unconstrained variables")
     p.add_argument("--pin-error-um", type=float, default=20.0,
                    help="tangential pin-hole error of planet 1 [µm] (default 20; 0 for none)")
-    p.add_argument("--transient", type=int, default=40, help="transient periods (default 40)")
+    p.add_argument("--transient", type=int, default=200, help="transient periods (default 200: the default gradient needs a period-1 window)")
     p.add_argument("--periods", type=int, default=2, help="steady-state window periods (default 2)")
     add_output_args(p, out_required=True, plot=False)
     p.set_defaults(func=cmd_optimise)
