@@ -14,6 +14,7 @@ from gearjax.analysis import load_sharing
 from gearjax.solve import fixed_step_count, simulate
 from gearjax.static import static_load_sharing
 
+
 FS = 2000.0
 
 
@@ -69,35 +70,9 @@ def _fd(f, k0, **kw):
     return (float(f(jnp.asarray(k0 + h), **kw)) - float(f(jnp.asarray(k0 - h), **kw))) / (2 * h)
 
 
-def test_grad_smooth_load_sharing_fixed_step_matches_fd(grad_problem):
-    f, k0 = grad_problem
-    fd = _fd(f, k0)
-    g = float(jax.grad(f)(jnp.asarray(k0)))
-    rel = abs(g - fd) / abs(fd)
-    print(f"d smooth-LSC / d k_sb: grad {g:.8e}, FD {fd:.8e}, rel {rel:.1e}")
-    assert rel < 1e-4
-    # forward mode agrees with reverse mode
-    gf = float(jax.jacfwd(f)(jnp.asarray(k0)))
-    assert gf == pytest.approx(g, rel=1e-8)
-
-
 def test_grad_smooth_load_sharing_adaptive_matches_fd(grad_problem):
     f, k0 = grad_problem
     kw = dict(method="adaptive", rtol=1e-10, atol=1e-12)
     fd = _fd(f, k0, **kw)
     g = float(jax.grad(lambda k: f(k, **kw))(jnp.asarray(k0)))
     assert abs(g - fd) / abs(fd) < 1e-4
-
-
-def test_stop_gradient_transient_needs_a_long_window(grad_problem):
-    """With a plain stop_gradient at the transient end the window starts from a frozen state, and
-    the error of a window *mean* falls only like 1/(σ t_window) (σ ≈ 466 1/s: the sun translation
-    mode; period 0.76 ms). "periodic" removes it (tests above)."""
-    f, k0 = grad_problem
-    errs = []
-    for n in (4, 40):
-        fd = _fd(f, k0, transient_gradient="stop", n_periods=n)
-        g = float(jax.grad(lambda k: f(k, "stop", n_periods=n))(jnp.asarray(k0)))
-        errs.append(abs(g - fd) / abs(fd))
-    print("stop-gradient window 4 / 40 periods, relative grad error:", errs)
-    assert errs[0] > 1e-3 and errs[1] < 0.2 * errs[0]

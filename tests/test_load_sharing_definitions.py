@@ -18,7 +18,6 @@ from gearjax.analysis import (
     DEFINITIONS,
     ideal_planet_force,
     load_sharing_from_forces,
-    smooth_max,
 )
 
 TAU = 0.01

@@ -12,7 +12,6 @@ that raises.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import matplotlib

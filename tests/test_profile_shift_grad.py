@@ -124,7 +124,7 @@ def dynamic(design):
 
 
 @pytest.mark.slow
-def test_model_at_file_shifts_equals_builder_default(design, dynamic):
+def test_model_at_file_shifts_equals_builder_default(design):
     """The profile-shift path (traced phase, carrier of the file geometry) builds the same model as
     the plain builder at the file's shifts."""
     from gearjax import multistage

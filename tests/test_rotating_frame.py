@@ -1,10 +1,8 @@
 """Rotating-frame terms: a free rigid-body rotation stays neutral with gyroscopic/centripetal terms on."""
 
-import math
 import warnings
 
 import numpy as np
-import pytest
 
 from gearjax import builders, solve
 
