@@ -524,9 +524,13 @@ def _core_adaptive(system: DynamicSystem, y0, tau_s, tau_grid, tau_end, solver, 
         else:
             y_s = _orbit_start_vjp(make_pmap(dfx.ForwardMode()), make_pmap(adjoint), y_s0, theta)
 
-    tau_p = jnp.reshape(tau_w0 + tau_period, (1,))
+    # save times clipped into [t0, t1]: under vmap the products ω·t of the grid and of the solve's
+    # ends can differ by an ulp, which diffrax's range check refuses
+    tau_grid = jnp.clip(tau_grid, tau_s, tau_end)
+    tau_p = jnp.reshape(jnp.clip(tau_w0 + tau_period, tau_s, tau_end), (1,))
+    tau_0 = jnp.reshape(jnp.clip(tau_w0, tau_s, tau_end), (1,))
     saveat = dfx.SaveAt(subs=[dfx.SubSaveAt(ts=tau_grid), dfx.SubSaveAt(t1=True),
-                              dfx.SubSaveAt(ts=jnp.concatenate([jnp.reshape(tau_w0, (1,)), tau_p]))])
+                              dfx.SubSaveAt(ts=jnp.concatenate([tau_0, tau_p]))])
     sol = dfx.diffeqsolve(
         term, solver, tau_s, tau_end, dt0, y_s, system, saveat=saveat,
         stepsize_controller=controller_st, max_steps=max_steps, throw=False, adjoint=adjoint,
