@@ -116,6 +116,34 @@ def need_out_for_plot(args) -> None:
         raise UserError("`--plot` writes its figures into --out DIR: give --out DIR too")
 
 
+def run_record(inputs: dict, summary, **sections) -> dict:
+    """What a run saves beside its results, so that it can be reproduced: the gearjax version, the
+    command line, the inputs (config included), any further `sections`, and the summary."""
+    import sys
+
+    from .. import __version__
+
+    return {
+        "gearjax_version": __version__,
+        "command": ["gearjax", *sys.argv[1:]] if sys.argv and "gearjax" in sys.argv[0] else None,
+        "inputs": inputs,
+        **sections,
+        "summary": summary,
+    }
+
+
+def save_simulation(path, res, model, **extra) -> Path:
+    """A :class:`~gearjax.solve.SimulationResult` as npz: times, states, mesh forces and deflections,
+    the dof and mesh labels, and any `extra` arrays."""
+    import numpy as _np
+
+    _np.savez(path, ts=_np.asarray(res.ts), q=_np.asarray(res.q), qdot=_np.asarray(res.qdot),
+              mesh_force=_np.asarray(res.mesh_force), mesh_deflection=_np.asarray(res.mesh_deflection),
+              dof_labels=_np.array(model.dof_labels), mesh_labels=_np.array(model.mesh_labels),
+              **{k: _np.asarray(v) for k, v in extra.items()})
+    return Path(path)
+
+
 def write_json(path, obj) -> Path:
     """Write `obj` as indented JSON (numpy arrays as lists)."""
     import json as _json

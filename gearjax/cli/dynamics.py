@@ -14,14 +14,23 @@ load share negative (the linear mesh law then pulls the teeth: the shares are me
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from .common import UserError, bounded_int
+from .common import (
+    Progress,
+    UserError,
+    _print_json,
+    add_output_args,
+    bounded_int,
+    need_out_for_plot,
+    prepare_out_dir,
+    run_record,
+    save_simulation,
+    write_json,
+)
 
 #: Resource limits of `simulate` (each a flag range; the product bounds the saved samples).
 MAX_PERIODS = 10000
@@ -178,7 +187,6 @@ def modes_report(model, info) -> dict:
 def _whole_train(args, source):
     """(model, TrainSummary) when the source is a whole-train file and no --stage is asked, else None."""
     from .. import trains
-    from .common import UserError
 
     cfg, src = source
     if getattr(args, "stage", None) is not None or trains.train_kind(cfg) is None:
@@ -359,14 +367,12 @@ def _check_pin_errors(model, info, pins, st_res, st_ls) -> None:
 
 # --------------------------------------------------------------------------------------- modes
 def cmd_modes(args) -> int:
-    from .common import _print_json, need_out_for_plot, prepare_out_dir
 
     _check_common(args)
     need_out_for_plot(args)
     out = prepare_out_dir(args.out) if args.out else None
     source = _source(args)
     if getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
-        from .common import Progress
 
         with Progress("modes", total=1, quiet=args.quiet) as prog:  # assembling a whole train takes seconds
             train = _whole_train(args, source)  # user errors come before any progress line
@@ -418,7 +424,6 @@ def cmd_modes(args) -> int:
 
 
 def _modes_files(out, args, rep, title) -> None:
-    from .common import write_json
 
     if out is None:
         return
@@ -529,7 +534,6 @@ def _operating_text(speed_rad_s: float, torque: float | None, freqs: dict[str, f
 
 def cmd_simulate(args) -> int:
     from .. import static
-    from .common import Progress, _print_json, prepare_out_dir, write_json
 
     _check_common(args)
     if args.damping_ratio is not None and not (0 <= args.damping_ratio < 1):
@@ -560,10 +564,7 @@ def cmd_simulate(args) -> int:
         sim = simulate_stage(model, info, periods=solver["periods"], transient=solver["transient"],
                              n_per_period=solver["samples"], method=solver["method"], static_first=st, progress=prog)
     res = sim["result"]
-    np.savez(out / "simulation.npz", ts=np.asarray(res.ts), q=np.asarray(res.q), qdot=np.asarray(res.qdot),
-             mesh_force=np.asarray(res.mesh_force), mesh_deflection=np.asarray(res.mesh_deflection),
-             load_sharing_per_planet=np.asarray(sim["load_sharing"].per_planet),
-             dof_labels=np.array(model.dof_labels), mesh_labels=np.array(model.mesh_labels))
+    save_simulation(out / "simulation.npz", res, model, load_sharing_per_planet=sim["load_sharing"].per_planet)
     figs = _plots(out, model, info, sim) if args.plot else []
     summary = dict(sim["summary"])
     speed = float(info.speeds.get(info.roles.get("input") or "sun", info.speeds["sun"]))
@@ -574,15 +575,10 @@ def cmd_simulate(args) -> int:
         name = args.stage if args.stage is not None else str(cfg["stage"][0]["name"])
         torque = config.stage_operating_point(cfg, name, args.speed_rpm)["sun_torque_N_m"]
     summary.update({"input_speed_rad_s": speed, "input_torque_N_m": torque, "figures": figs})
-    record = {
-        "gearjax_version": __version__,
-        "command": ["gearjax", *sys.argv[1:]] if sys.argv and "gearjax" in sys.argv[0] else None,
-        "inputs": {"source": src, "config": cfg, "stage": getattr(args, "stage", None), "planets": args.planets,
-                   "speed_rpm": args.speed_rpm, "periods": solver["periods"], "transient": solver["transient"],
-                   "samples_per_period": solver["samples"], "method": solver["method"],
-                   "damping_ratio": args.damping_ratio, "pin_error_um": args.pin_error_um},
-        "summary": summary,
-    }
+    record = run_record({"source": src, "config": cfg, "stage": getattr(args, "stage", None), "planets": args.planets,
+                         "speed_rpm": args.speed_rpm, "periods": solver["periods"], "transient": solver["transient"],
+                         "samples_per_period": solver["samples"], "method": solver["method"],
+                         "damping_ratio": args.damping_ratio, "pin_error_um": args.pin_error_um}, summary)
     write_json(out / "simulation.json", record)
     if args.json:
         _print_json(summary)
@@ -600,16 +596,13 @@ def cmd_simulate(args) -> int:
 
 
 def _simulate_whole_train(args, source, model, summary, *, solver, out) -> int:
-    from .common import Progress, _print_json, write_json
 
     _train_frequency_check(source[0], summary)
     with Progress("simulate", total=1, quiet=args.quiet) as prog:
         res, summary_out = simulate_train(model, summary, periods=solver["periods"], transient=solver["transient"],
                                           n_per_period=solver["samples"], method=solver["method"])
         prog.update(note="dynamic run and quasi-static load sharing done")
-    np.savez(out / "simulation.npz", ts=np.asarray(res.ts), q=np.asarray(res.q), qdot=np.asarray(res.qdot),
-             mesh_force=np.asarray(res.mesh_force), mesh_deflection=np.asarray(res.mesh_deflection),
-             dof_labels=np.array(model.dof_labels), mesh_labels=np.array(model.mesh_labels))
+    save_simulation(out / "simulation.npz", res, model)
     figs = []
     if args.plot:
         from .. import plot
@@ -623,14 +616,9 @@ def _simulate_whole_train(args, source, model, summary, *, solver, out) -> int:
                                            title=f"Dynamic mesh forces of {summary.name}, one panel per mesh group")))
     inp = _input_member(summary)
     summary_out.update({"input_member": inp, "figures": figs})
-    record = {
-        "gearjax_version": __version__,
-        "command": ["gearjax", *sys.argv[1:]] if sys.argv and "gearjax" in sys.argv[0] else None,
-        "inputs": {"source": source[1], "config": source[0], "speed_rpm": args.speed_rpm,
-                   "periods": solver["periods"], "transient": solver["transient"],
-                   "samples_per_period": solver["samples"], "method": solver["method"]},
-        "summary": summary_out,
-    }
+    record = run_record({"source": source[1], "config": source[0], "speed_rpm": args.speed_rpm,
+                         "periods": solver["periods"], "transient": solver["transient"],
+                         "samples_per_period": solver["samples"], "method": solver["method"]}, summary_out)
     write_json(out / "simulation.json", record)
     if args.json:
         _print_json(summary_out)
@@ -672,7 +660,6 @@ Defaults come from the file's [solver] table when it has one (docs/config.md).
 def add_subcommands(sub) -> None:
     import argparse
 
-    from .common import add_output_args
 
     p = sub.add_parser("modes", help="natural frequencies, mode types and stability (mean stiffness)",
                        description="Natural frequencies and mode types (Lin & Parker 1999) of a stage or a whole "

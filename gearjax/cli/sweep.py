@@ -35,14 +35,12 @@ import argparse
 import functools
 import json
 import math
-import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from .common import (
     Progress,
     UserError,
@@ -50,6 +48,7 @@ from .common import (
     _print_json,
     add_output_args,
     prepare_out_dir,
+    run_record,
 )
 
 #: most values one command runs (a larger sweep belongs in a script calling gearjax.sweep)
@@ -343,13 +342,7 @@ def _inputs(args) -> dict:
 
 
 def _record(args, facts, summary) -> dict:
-    return {
-        "gearjax_version": __version__,
-        "command": ["gearjax", *sys.argv[1:]] if sys.argv and "gearjax" in sys.argv[0] else None,
-        "inputs": _inputs(args),
-        "sweep": facts,
-        "summary": summary,
-    }
+    return run_record(_inputs(args), summary, sweep=facts)
 
 
 # --------------------------------------------------------------------------------------- sweep
