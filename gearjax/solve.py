@@ -347,9 +347,14 @@ def _orbit_start_jvp_c(pm, y_s, theta, consts):
 def _orbit_start_jvp_rule(pm, primals, tangents):
     y_s, theta, consts = primals
     _, dtheta, _ = tangents
-    amat = _monodromy_inverse(lambda yy, th: pm(yy, th, *consts), y_s, theta)
-    _, dpy = jax.jvp(lambda th: pm(y_s, th, *consts), (theta,), (dtheta,))
-    return y_s, amat @ dpy
+    # The primal output is the custom function itself, not y_s: under a second (outer) derivative
+    # it then carries dy*/dθ too, and A(y*, θ) ∂P/∂θ(y*, θ) is differentiated through y*(θ).
+    # Returning y_s (a constant to the outer level) dropped that term: the Hessian by
+    # forward-over-forward was 0.5x the finite difference on its diagonal and not symmetric.
+    y_star = _orbit_start_jvp_c(pm, y_s, theta, consts)
+    amat = _monodromy_inverse(lambda yy, th: pm(yy, th, *consts), y_star, theta)
+    _, dpy = jax.jvp(lambda th: pm(y_star, th, *consts), (theta,), (dtheta,))
+    return y_star, amat @ dpy
 
 
 def _orbit_start_jvp(pm, y_s, theta):

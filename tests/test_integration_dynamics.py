@@ -76,3 +76,38 @@ def test_grad_smooth_load_sharing_adaptive_matches_fd(grad_problem):
     fd = _fd(f, k0, **kw)
     g = float(jax.grad(lambda k: f(k, **kw))(jnp.asarray(k0)))
     assert abs(g - fd) / abs(fd) < 1e-4
+
+
+
+def test_periodic_orbit_rule_second_derivatives_are_exact():
+    """The periodic-orbit derivative rule (implicit function theorem on the period map) is exact
+    to second order, in forward-over-forward and forward-over-reverse (what Newton methods use):
+    on the map P(y, θ) = a(θ) y + b(θ) the fixed point is y* = b/(1 − a) in closed form. The
+    rule's primal output must carry dy*/dθ to the outer derivative: returning the (stopped)
+    start instead gave about half the Hessian on the sugar-mill study and an asymmetric one."""
+    from gearjax.solve import _orbit_start_jvp
+
+    def parts(th):
+        a = jnp.stack([0.5 * jnp.tanh(th[0]), 0.3 * jnp.cos(th[1])])
+        b = jnp.stack([jnp.sin(th[1]) + th[0] ** 2, th[0] * th[1]])
+        return a, b
+
+    def exact(th):
+        a, b = parts(th)
+        return b / (1.0 - a)
+
+    def period_map(y, th):
+        a, b = parts(th)
+        return a * y + b
+
+    def through_rule(th):
+        return _orbit_start_jvp(period_map, jax.lax.stop_gradient(exact(th)), th)
+
+    def objective(fy):
+        return lambda th: jnp.sum(fy(th) ** 3) + fy(th)[0] * fy(th)[1]
+
+    th0 = jnp.array([0.7, -0.4])
+    np.testing.assert_allclose(jax.jit(jax.jacrev(through_rule))(th0), jax.jacfwd(exact)(th0), rtol=1e-12)
+    h_ref = jax.hessian(objective(exact))(th0)
+    for hess in (jax.jacfwd(jax.jacfwd(objective(through_rule))), jax.jacfwd(jax.grad(objective(through_rule)))):
+        np.testing.assert_allclose(jax.jit(hess)(th0), h_ref, rtol=1e-12)
