@@ -1,22 +1,31 @@
-"""Gradient-based (optax Adam, exact gradient through the solver) versus gradient-free (scipy
-Nelder–Mead; Nelder & Mead 1965, bench-only) on study (a): the sun and carrier radial support
-stiffness of the sugar-mill reducer's stage I minimising the smooth dynamic load-sharing
-coefficient (:mod:`optim.studies.support_stiffness`).
+"""Gradient-based versus gradient-free on study (a): the sun and carrier radial support stiffness
+of the sugar-mill reducer's stage I minimising the smooth dynamic load-sharing coefficient
+(:mod:`optim.studies.support_stiffness`).
 
-Both work on the same unconstrained variables (log-sigmoid of the bounds) from the same start.
-Counted: simulations (objective evaluations; a gradient evaluation counts as one simulation, its
-measured cost relative to a forward run is reported alongside). Reported: Nelder–Mead's best
-objective after `--nm-evals` simulations, and the number of simulations each method needs to
-reach it (Adam's history is evaluated until it gets there or `--steps` runs out).
+Methods, all on the same unconstrained variables (log-sigmoid of the bounds) from the same start:
+- gradient-free baseline: Nelder–Mead (Nelder & Mead 1965; scipy, bench-only extra), run to its
+  own convergence (``xatol`` 1e-8, ``fatol`` 1e-12);
+- optax Adam as :func:`optim.loop.optimise` runs it (the study's default step 0.3);
+- BFGS (Nocedal & Wright 2006, Alg. 6.1; scipy driver) on gearjax's exact gradient;
+- Newton-CG and the trust-region Newton–Lanczos method ``trust-krylov`` (Nocedal & Wright 2006,
+  Alg. 7.1 and §7.1; Gould, Lucidi, Roma & Toint 1999) on gearjax's exact gradient and Hessian
+  through the solver (:meth:`optim.problem.Problem.value_grad_hessian`).
 
-Run: ``python benchmarks/optim_baseline.py``; appends to ``benchmarks/RESULTS_optim.md`` and writes
-``benchmarks/optim_baseline.json``.
+Counted: simulations = runs of the solver, each with whatever derivatives the method asks for, and
+forward-run equivalents (each run weighted by its measured cost relative to a forward run).
+Reported: the runs each method needs before its best objective is within δ of Nelder–Mead's best
+(δ = 1e-4 … 1e-8 and 0), at the study's start and, as a check of how much that depends on the
+start, over `--starts` random starts in the bounds (the objective is multimodal).
+
+Run: ``python benchmarks/optim_baseline.py``; writes ``benchmarks/optim_baseline.json`` and
+appends a section to ``benchmarks/RESULTS_optim.md``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import platform
 import sys
 import time
 from pathlib import Path
@@ -28,88 +37,160 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+DELTAS = (1e-4, 1e-6, 1e-8, 0.0)
 
-def main(argv=None):
+
+def _timed(fn, z, repeat=5):
+    jax.block_until_ready(fn(z))
+    t = time.perf_counter()
+    for _ in range(repeat):
+        jax.block_until_ready(fn(z))
+    return (time.perf_counter() - t) / repeat
+
+
+def runs_from(problem, z0, adam_steps: int, adam_lr: float):
+    """Objective trace (one entry per solver run) of every method from unconstrained start z0."""
+    import optax
     from scipy.optimize import minimize
 
     from optim.loop import optimise
+
+    loss = jax.jit(problem.loss)
+    vg = problem.value_and_grad("reverse")
+    vgh = problem.value_grad_hessian()
+    traces = {}
+
+    tr = []
+    minimize(lambda z: tr.append(float(loss(jnp.asarray(z)))) or tr[-1], z0, method="Nelder-Mead",
+             options={"maxfev": 400, "xatol": 1e-8, "fatol": 1e-12})
+    traces["Nelder–Mead"] = tr
+
+    start = [float(v.to_physical(jnp.asarray(zi))) for v, zi in zip(problem.variables, z0)]
+    res = optimise(problem, steps=adam_steps, optimizer=optax.adam(adam_lr), mode="reverse", progress=False,
+                   start=start)
+    traces[f"Adam (step {adam_lr})"] = [h["objective"] for h in res.history]
+
+    tr = []
+
+    def fg(z):
+        v, g = vg(jnp.asarray(z))
+        tr.append(float(v))
+        return float(v), np.asarray(g)
+
+    minimize(fg, z0, jac=True, method="BFGS", options={"maxiter": 100, "gtol": 1e-12})
+    traces["BFGS (exact gradient)"] = tr
+
+    for method, opts in (("Newton-CG", {"xtol": 1e-12}), ("trust-krylov", {"gtol": 1e-12})):
+        tr, cache = [], {}
+
+        def get(z):
+            key = tuple(np.asarray(z))
+            if key not in cache:
+                v, g, h = vgh(jnp.asarray(z))
+                cache[key] = (float(v), np.asarray(g), np.asarray(h))
+                tr.append(float(v))
+            return cache[key]
+
+        minimize(lambda z: get(z)[0], z0, jac=lambda z: get(z)[1], hess=lambda z: get(z)[2], method=method,
+                 options={"maxiter": 60, **opts})
+        traces[f"{method} (exact Hessian)"] = tr
+    return traces
+
+
+def reach(trace, level):
+    acc = np.minimum.accumulate(np.asarray(trace))
+    return int(np.argmax(acc <= level)) + 1 if np.any(acc <= level) else None
+
+
+def main(argv=None):
     from optim.specs import problem_from_spec
     from optim.studies.support_stiffness import spec
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--nm-evals", type=int, default=60)
-    ap.add_argument("--steps", type=int, default=25)
-    ap.add_argument("--learning-rate", type=float, default=0.5)
+    ap.add_argument("--adam-steps", type=int, default=40)
+    ap.add_argument("--adam-lr", type=float, default=0.3)
+    ap.add_argument("--starts", type=int, default=8, help="random starts for the start-dependence check (0: none)")
+    ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
 
     problem = problem_from_spec(spec())
-    f = jax.jit(problem.loss)
-    z0 = problem.start()
-    jax.block_until_ready(f(jnp.asarray(z0)))
+    z0 = np.asarray(problem.start())
+    zj = jnp.asarray(z0)
+    cost = {"forward_s": _timed(jax.jit(problem.loss), zj)}
+    cost["value_grad_s"] = _timed(problem.value_and_grad("reverse"), zj)
+    cost["value_grad_hessian_s"] = _timed(problem.value_grad_hessian(), zj)
+    weight = {"Nelder–Mead": 1.0, "Adam": cost["value_grad_s"] / cost["forward_s"],
+              "BFGS": cost["value_grad_s"] / cost["forward_s"],
+              "Newton-CG": cost["value_grad_hessian_s"] / cost["forward_s"],
+              "trust-krylov": cost["value_grad_hessian_s"] / cost["forward_s"]}
+
+    def w(name):
+        return next(v for k, v in weight.items() if name.startswith(k))
+
     t = time.perf_counter()
-    jax.block_until_ready(f(jnp.asarray(z0)))
-    t_fwd = time.perf_counter() - t
-    trace = []
+    traces = runs_from(problem, z0, a.adam_steps, a.adam_lr)
+    best_nm = min(traces["Nelder–Mead"])
+    rows = []
+    for name, tr in traces.items():
+        hits = [reach(tr, best_nm + d) for d in DELTAS]
+        rows.append({"method": name, "runs": len(tr), "best": min(tr), "runs_to_within": dict(zip(map(str, DELTAS), hits)),
+                     "cost_per_run": w(name), "trace": tr})
+    wall_main = time.perf_counter() - t
 
-    def fun(z):
-        v = float(f(jnp.asarray(z)))
-        trace.append(v)
-        return v
+    rng = np.random.default_rng(a.seed)
+    starts = []
+    for _ in range(a.starts):
+        phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
+        starts.append(np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)]))
+    multi = []
+    for zs in starts:
+        tr = runs_from(problem, zs, a.adam_steps, a.adam_lr)
+        b = min(tr["Nelder–Mead"])
+        multi.append({"start_z": zs.tolist(), "nm_best": b,
+                      "runs_to_nm_best_1e-8": {k: reach(v, b + 1e-8) for k, v in tr.items()},
+                      "best": {k: min(v) for k, v in tr.items()}})
 
-    t = time.perf_counter()
-    minimize(fun, z0, method="Nelder-Mead", options={"maxfev": a.nm_evals, "xatol": 1e-6, "fatol": 1e-9})
-    t_nm = time.perf_counter() - t
-    best_nm = min(trace)
-    nm_reach = int(np.argmax(np.minimum.accumulate(trace) <= best_nm)) + 1
+    doc = {"machine": platform.machine(), "jax": jax.__version__, "cost": cost, "nm_best": best_nm, "study_start": rows,
+           "random_starts": multi, "wall_s": wall_main}
+    (ROOT / "benchmarks" / "optim_baseline.json").write_text(json.dumps(doc, indent=1))
 
-    vg = problem.value_and_grad("reverse")
-    jax.block_until_ready(vg(jnp.asarray(z0)))
-    t = time.perf_counter()
-    jax.block_until_ready(vg(jnp.asarray(z0)))
-    t_grad = time.perf_counter() - t
-    import optax
-
-    runs = []
-    for lr, decay in ((a.learning_rate, 1.0), (a.learning_rate, 0.8), (a.learning_rate, 0.7), (0.3, 0.7)):
-        opt = optax.adam(optax.exponential_decay(lr, 1, decay) if decay < 1 else lr)
-        res = optimise(problem, steps=a.steps, optimizer=opt, mode="reverse", progress=False)
-        objs = [h["objective"] for h in res.history]
-        hit = [i for i, v in enumerate(objs) if v <= best_nm]
-        runs.append({"learning_rate": lr, "decay_per_step": decay, "best": min(objs),
-                     "simulations_to_nm_best": hit[0] + 1 if hit else None, "history": objs})
-    def first(h, level):
-        h = np.minimum.accumulate(np.asarray(h))
-        return int(np.argmax(h <= level)) + 1 if np.any(h <= level) else None
-
-    # looser targets: within δ of Nelder–Mead's best, for both methods
-    tolerance_rows = []
-    for d in (3e-5, 1e-4, 1e-3):
-        tolerance_rows.append({"delta": d, "nm": first(trace, best_nm + d),
-                               "adam": [first(r["history"], best_nm + d) for r in runs]})
-    reach = [r["simulations_to_nm_best"] for r in runs if r["simulations_to_nm_best"]]
-    adam_reach = min(reach) if reach else None
-    doc = {"nm_best": best_nm, "nm_simulations_to_best": nm_reach, "nm_simulations": len(trace), "nm_seconds": t_nm,
-           "adam_runs": runs, "forward_s": t_fwd, "gradient_s": t_grad, "gradient_cost_ratio": t_grad / t_fwd,
-           "ratio_simulations_best_setting": (nm_reach / adam_reach) if adam_reach else None,
-           "within_delta": tolerance_rows}
-    (ROOT / "benchmarks" / "optim_baseline.json").write_text(json.dumps(doc, indent=2))
-    print(json.dumps(doc, indent=1))
     lines = ["", "## Gradient-based vs gradient-free on study (a) (`python benchmarks/optim_baseline.py`, CPU)", "",
-             f"Nelder–Mead (scipy, same unconstrained variables and start): best {best_nm:.6f} after {nm_reach} "
-             f"simulations ({len(trace)} run). One forward simulation {t_fwd:.3f} s, one objective + gradient "
-             f"{t_grad:.3f} s ({t_grad / t_fwd:.2f}×).", "",
-             "| Adam step | decay per step | best objective | simulations to reach Nelder–Mead's best | ratio NM/Adam |",
-             "|---|---|---|---|---|"]
-    for r in runs:
-        n = r["simulations_to_nm_best"]
-        lines.append(f"| {r['learning_rate']} | {r['decay_per_step']} | {r['best']:.6f} | {n if n else 'not reached'} | "
-                     f"{(nm_reach / n) if n else '–'} |")
-    lines += ["", "Simulations to come within δ of Nelder–Mead's best (NM / each Adam setting above, in order):", "",
-              "| δ | Nelder–Mead | Adam settings |", "|---|---|---|"]
-    for t in tolerance_rows:
-        lines.append(f"| {t['delta']:g} | {t['nm']} | {', '.join(str(x) for x in t['adam'])} |")
+             f"One forward run {cost['forward_s'] * 1e3:.1f} ms; value + gradient (reverse) "
+             f"{cost['value_grad_s'] * 1e3:.1f} ms ({weight['BFGS']:.2f}×); value + gradient + Hessian "
+             f"{cost['value_grad_hessian_s'] * 1e3:.1f} ms ({weight['Newton-CG']:.2f}×). Nelder–Mead's best "
+             f"{best_nm:.10f}.", "",
+             "Solver runs until the best objective so far is within δ of Nelder–Mead's best, from the study's start "
+             "(in brackets: forward-run equivalents; ratio = Nelder–Mead's runs / the method's runs):", "",
+             "| method | runs made | best objective | " + " | ".join(f"δ = {d:g}" for d in DELTAS) + " |",
+             "|---|---|---|" + "---|" * len(DELTAS)]
+    nm_hits = rows[0]["runs_to_within"]
+    for r in rows:
+        cells = []
+        for d in map(str, DELTAS):
+            n = r["runs_to_within"][d]
+            if n is None:
+                cells.append("not reached")
+            elif r is rows[0]:
+                cells.append(f"{n}")
+            else:
+                cells.append(f"{n} [{n * r['cost_per_run']:.1f}] ({nm_hits[d] / n:.1f}×)" if nm_hits[d] else f"{n}")
+        lines.append(f"| {r['method']} | {len(r['trace'])} | {r['best']:.10f} | " + " | ".join(cells) + " |")
+    if multi:
+        names = list(multi[0]["runs_to_nm_best_1e-8"])
+        lines += ["", f"Start dependence: {len(multi)} random starts (log-uniform in the bounds, seed {a.seed}); "
+                  "per start, runs to within 1e-8 of that start's Nelder–Mead best (– not reached; the objective "
+                  "is multimodal and a method may settle in another basin, better or worse):", "",
+                  "| start (z_sun, z_carrier) | NM best | " + " | ".join(names) + " |",
+                  "|---|---|" + "---|" * len(names)]
+        for m in multi:
+            cells = []
+            for k in names:
+                n = m["runs_to_nm_best_1e-8"][k]
+                cells.append("–" if n is None else str(n))
+            lines.append(f"| ({m['start_z'][0]:.2f}, {m['start_z'][1]:.2f}) | {m['nm_best']:.6f} | " + " | ".join(cells) + " |")
     with open(ROOT / "benchmarks" / "RESULTS_optim.md", "a") as fh:
         fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":

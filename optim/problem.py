@@ -205,6 +205,22 @@ class Problem:
             self._vg[mode] = eqx.filter_jit(vg)
         return self._vg[mode]
 
+    def value_grad_hessian(self):
+        """jitted z → (objective, gradient, Hessian) in the unconstrained variables: forward over
+        reverse mode through the solver (exact to second order with the default periodic-orbit
+        rule; for Newton-type methods). Costs about 2x a forward run for two variables."""
+        if "hessian" not in self._vg:
+            def vgh(z):
+                def grad_aux(zz):
+                    val, g = jax.value_and_grad(self.loss)(zz)
+                    return g, (val, g)
+
+                h, (val, g) = jax.jacfwd(grad_aux, has_aux=True)(z)
+                return val, g, 0.5 * (h + h.T)
+
+            self._vg["hessian"] = eqx.filter_jit(vgh)
+        return self._vg["hessian"]
+
     def physical_gradient(self, values, mode: str | None = None) -> np.ndarray:
         """∂objective/∂value at physical `values` (for checks against finite differences)."""
         mode = mode or self.mode()
