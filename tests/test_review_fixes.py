@@ -21,6 +21,7 @@ from gearjax import builders, cli, modal
 from gearjax.builders import Member, load_lumped_stage_preset, planetary_stage
 from gearjax.network import Body, Load, Mesh, Network, Support, assemble
 from gearjax.solve import simulate
+from toml_fixtures import PAIR
 
 PRESETS = Path(builders.__file__).parent / "presets"
 
@@ -333,19 +334,6 @@ def test_fixed_step_sample_times_exact():
 # ------------------------------------------------------------------------------------------------
 # 6. gearjax stiffness --json without samples, readable
 # ------------------------------------------------------------------------------------------------
-PAIR = """
-[pair]
-teeth = [25, 44]
-module_mm = 7.0
-pressure_angle_deg = 20.0
-face_width_mm = 140.0
-profile_shift = [0.3387, 0.1872]
-internal = false
-bore_diameter_mm = [80, 150]
-[material]
-youngs_modulus_Pa = 2.06e11
-poisson = 0.3
-"""
 
 
 def test_stiffness_json_no_samples_and_readable(capsys, tmp_path):
