@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -58,3 +59,15 @@ def planet_peak_share(problem, values) -> np.ndarray:
     idx = analysis.planet_meshes(md, kind="sun-planet")
     f = np.asarray(r.mesh_force)[:, list(idx)]
     return f.max(axis=0) / f.mean()
+
+
+def study_main(run, doc: str, *, out: str, steps: int, learning_rate: float, argv=None, extra=None) -> dict:
+    """The command line every study shares: ``--out DIR --steps N --learning-rate LR`` (defaults
+    given), plus `extra` (callable adding arguments and returning the keywords they give `run`)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path(out), help="output folder")
+    ap.add_argument("--steps", type=int, default=steps, help="optimiser steps")
+    ap.add_argument("--learning-rate", type=float, default=learning_rate, help="Adam step size")
+    more = extra(ap) if extra else None
+    a = ap.parse_args(argv)
+    return run(a.out, a.steps, a.learning_rate, **(more(a) if more else {}))

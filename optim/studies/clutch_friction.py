@@ -15,14 +15,13 @@ Run: ``python -m optim.studies.clutch_friction --out out/study_c``
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
 from optim.loop import optimise
 from optim.specs import problem_from_spec
 
-from ._common import figure, write
+from ._common import figure, study_main, write
 
 BAND = (0.5, 0.7, 0.9)
 PAPER_RANGE = (0.11, 0.17)
@@ -58,11 +57,7 @@ def run(out: Path, steps: int = 10, learning_rate: float = 0.3) -> dict:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("out/study_c"))
-    ap.add_argument("--steps", type=int, default=10)
-    a = ap.parse_args(argv)
-    run(a.out, a.steps)
+    study_main(run, __doc__, out="out/study_c", steps=10, learning_rate=0.3, argv=argv)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ Run: ``python -m optim.studies.ravigneaux_support --out out/study_d``
 
 from __future__ import annotations
 
-import argparse
 import json
 import warnings
 from pathlib import Path
@@ -24,7 +23,7 @@ from optim.objectives import dynamic_lsc
 from optim.problem import Problem
 from optim.variables import Variable
 
-from ._common import figure, write
+from ._common import figure, study_main, write
 
 
 def build():
@@ -60,11 +59,7 @@ def run(out: Path, steps: int = 8, learning_rate: float = 0.3) -> dict:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("out/study_d"))
-    ap.add_argument("--steps", type=int, default=8)
-    a = ap.parse_args(argv)
-    run(a.out, a.steps)
+    study_main(run, __doc__, out="out/study_d", steps=8, learning_rate=0.3, argv=argv)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ Run: ``python -m optim.studies.robust_support --out out/study_e [--a-result out/
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from optim.loop import optimise
 from optim.specs import problem_from_spec
 
 from . import support_stiffness
-from ._common import figure, planet_peak_share, write
+from ._common import figure, planet_peak_share, study_main, write
 
 ERRORS = {"tolerance": 10e-6, "n_samples": 6, "seed": 0, "statistic": "quantile", "p": 0.9}
 
@@ -51,12 +50,12 @@ def run(out: Path, steps: int = 8, learning_rate: float = 0.05, a_result: Path |
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("out/study_e"))
-    ap.add_argument("--steps", type=int, default=8)
-    ap.add_argument("--a-result", type=Path, default=Path("out/study_a/support_stiffness.json"))
-    a = ap.parse_args(argv)
-    run(a.out, a.steps, a_result=a.a_result)
+    def a_result(ap):
+        ap.add_argument("--a-result", type=Path, default=Path("out/study_a/support_stiffness.json"),
+                        help="study (a)'s saved result (its optimum is the start)")
+        return lambda a: {"a_result": a.a_result}
+
+    study_main(run, __doc__, out="out/study_e", steps=8, learning_rate=0.05, argv=argv, extra=a_result)
 
 
 if __name__ == "__main__":

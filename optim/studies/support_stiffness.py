@@ -16,13 +16,12 @@ Run: ``python -m optim.studies.support_stiffness --out out/study_a``
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from optim.loop import optimise
 from optim.specs import problem_from_spec
 
-from ._common import figure, planet_peak_share, write
+from ._common import figure, planet_peak_share, study_main, write
 
 PIN_ERROR = 20e-6
 
@@ -70,12 +69,7 @@ def run(out: Path, steps: int = 15, learning_rate: float = 0.3, mode: str = "rev
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("out/study_a"))
-    ap.add_argument("--steps", type=int, default=15)
-    ap.add_argument("--learning-rate", type=float, default=0.3)
-    a = ap.parse_args(argv)
-    run(a.out, a.steps, a.learning_rate)
+    study_main(run, __doc__, out="out/study_a", steps=15, learning_rate=0.3, argv=argv)
 
 
 if __name__ == "__main__":
