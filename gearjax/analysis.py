@@ -95,6 +95,7 @@ __all__ = [
     "rms",
     "rms_dte",
     "spectrum",
+    "mesh_order_peaks",
 ]
 
 
@@ -420,3 +421,44 @@ def spectrum(
     amp = amp * jnp.asarray(scale).reshape((-1,) + (1,) * (x.ndim - 1))
     freqs = np.fft.rfftfreq(n, dt)
     return freqs, jnp.moveaxis(amp, 0, axis)
+
+
+def mesh_order_peaks(freqs: ArrayLike, amplitude: ArrayLike, mesh_frequency: float, *, n_peaks: int = 8,
+                     max_denominator: int = 8, rel_floor: float = 1e-3, tol: float = 1e-3) -> list[dict]:
+    """The largest peaks of a single-sided spectrum (from :func:`spectrum`), each labelled with its
+    order of the mesh frequency f_m [Hz]: the order f/f_m as the nearest fraction p/q with
+    q ≤ `max_denominator` when within `tol` (relative to the order), so harmonics read "2", a
+    period-2 response's subharmonic "1/2", a carrier-order line of a planetary set e.g. "3/25";
+    otherwise None (incommensurate, e.g. a quasi-periodic line).
+
+    Peaks are local maxima (0 Hz left out) above `rel_floor` × the largest one, largest first, at
+    most `n_peaks`. Each is {"frequency_Hz", "amplitude", "order" (float), "label" ("p/q" or
+    None)}. With a whole number of mesh periods sampled (``saveat="dense"``) harmonic lines fall
+    on bins exactly (:func:`spectrum`); the order resolution is then 1/(periods sampled).
+    """
+    from fractions import Fraction
+
+    f = np.asarray(freqs, dtype=float)
+    a = np.asarray(amplitude, dtype=float)
+    if a.ndim != 1 or f.shape != a.shape:
+        raise ValueError(f"`freqs` and `amplitude` must be 1-D of one length; got {f.shape} and {a.shape}")
+    if not (np.isfinite(mesh_frequency) and mesh_frequency > 0):
+        raise ValueError(f"`mesh_frequency` must be a finite frequency > 0 [Hz]; got {mesh_frequency}")
+    if not (isinstance(max_denominator, int) and max_denominator >= 1):
+        raise ValueError(f"`max_denominator` must be an integer ≥ 1; got {max_denominator!r}")
+    inner = np.arange(1, len(a))
+    left = a[inner - 1]
+    right = np.append(a[2:], -np.inf)[: len(inner)]
+    cand = inner[(a[inner] >= left) & (a[inner] > right)]
+    if cand.size == 0:
+        return []
+    cand = cand[a[cand] >= rel_floor * a[cand].max()]
+    cand = cand[np.argsort(-a[cand])][:n_peaks]
+    out = []
+    for i in cand:
+        order = f[i] / mesh_frequency
+        frac = Fraction(order).limit_denominator(max_denominator)
+        close = abs(float(frac) - order) <= tol * max(order, 1e-300) and frac > 0
+        label = (f"{frac.numerator}" if frac.denominator == 1 else f"{frac.numerator}/{frac.denominator}") if close else None
+        out.append({"frequency_Hz": float(f[i]), "amplitude": float(a[i]), "order": float(order), "label": label})
+    return out

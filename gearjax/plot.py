@@ -123,3 +123,30 @@ def modes_figure(frequencies_hz, types, path, *, title: str = "") -> Path:
     ax.set_title(title or "Natural frequencies by mode type (Lin & Parker 1999)", fontsize=9)
     ax.grid(alpha=0.3, axis="x")
     return _save(fig, path)
+
+
+def spectrum_figure(freqs, amplitude, mesh_frequency: float, path, *, ylabel: str, title: str = "",
+                    n_labels: int = 6, max_order: float | None = None) -> Path:
+    """Amplitude spectrum against the mesh order f/f_m (log amplitude), the largest peaks labelled
+    with their orders (:func:`gearjax.analysis.mesh_order_peaks`: "1", "2", "1/2", … or the
+    frequency when incommensurate) and dotted lines at the whole orders."""
+    from .analysis import mesh_order_peaks
+
+    f = np.asarray(freqs, dtype=float)
+    a = np.asarray(amplitude, dtype=float)
+    order = f / mesh_frequency
+    top = max_order if max_order is not None else float(order[-1])
+    sel = (order > 0) & (order <= top)
+    fig, ax = plt.subplots(figsize=(7.4, 3.4))
+    ax.semilogy(order[sel], np.maximum(a[sel], 1e-300), lw=0.9)
+    for k in range(1, int(top) + 1):
+        ax.axvline(k, color="0.6", lw=0.6, ls=":")
+    for pk in mesh_order_peaks(f[sel], a[sel], mesh_frequency, n_peaks=n_labels):
+        text = f"{pk['label']}×" if pk["label"] else f"{pk['frequency_Hz']:.4g} Hz"
+        ax.annotate(text, (pk["order"], pk["amplitude"]), textcoords="offset points", xytext=(0, 4),
+                    ha="center", fontsize=7)
+    ax.set_xlabel("order of the mesh frequency f / f_m")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title or f"Spectrum (f_m = {mesh_frequency:.5g} Hz)", fontsize=9)
+    ax.grid(alpha=0.3, which="both", axis="y")
+    return _save(fig, path)

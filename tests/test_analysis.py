@@ -20,6 +20,7 @@ from gearjax.analysis import (
     rms_dte,
     smooth_load_sharing,
     smooth_max,
+    mesh_order_peaks,
     spectrum,
 )
 
@@ -83,3 +84,21 @@ def test_spectrum_amplitudes():
     np.testing.assert_allclose(np.asarray(a2[:, 1]), 2 * a, rtol=1e-12, atol=1e-14)
     with pytest.raises(ValueError, match="dt"):
         spectrum(x)
+
+
+def test_mesh_order_peaks_label_harmonics_subharmonics_and_incommensurate_lines(tmp_path):
+    fm, n_per, periods = 1000.0, 16, 40
+    dt = 1.0 / (fm * n_per)
+    t = np.arange(n_per * periods) * dt
+    x = (1.0 * np.sin(2 * np.pi * fm * t) + 0.4 * np.sin(2 * np.pi * 2 * fm * t)
+         + 0.2 * np.cos(2 * np.pi * 0.5 * fm * t) + 0.05 * np.sin(2 * np.pi * fm * 27 / 40 * t))
+    f, a = spectrum(x, dt)
+    peaks = mesh_order_peaks(f, a, fm, max_denominator=4)
+    got = [(p["label"], round(p["amplitude"], 9)) for p in peaks]
+    assert got == [("1", 1.0), ("2", 0.4), ("1/2", 0.2), (None, 0.05)]  # 27/40 is not p/q with q ≤ 4
+    assert peaks[3]["order"] == pytest.approx(27 / 40)
+    with pytest.raises(ValueError, match="mesh_frequency"):
+        mesh_order_peaks(f, a, -1.0)
+    from gearjax.plot import spectrum_figure
+
+    assert spectrum_figure(f, a, fm, tmp_path / "s.png", ylabel="x", max_order=3).stat().st_size > 0

@@ -516,12 +516,10 @@ def _plots(out: Path, model, info, sim) -> list[str]:
                                          "K(t) (Sun, Wu, Yan & Zhao, eq 1)"))
     j = info.sun_meshes[0]
     freq, amp = analysis.spectrum(f[:, j], ts[1] - ts[0], remove_mean=True)
-    figs.append(plot.curves_figure({model.mesh_labels[j]: (np.asarray(freq) / sim["summary"]["mesh_frequency_hz"],
-                                                           np.asarray(amp))},
-                                   out / "spectrum.png", xlabel="frequency / mesh frequency [1]",
-                                   ylabel="amplitude [N]", xlim=(0, 12),
-                                   title="Amplitude spectrum of the planet-1 sun-mesh force (mean removed): "
-                                         "mesh harmonics and sidebands (Parker & Lin 2004 phasing)"))
+    figs.append(plot.spectrum_figure(freq, amp, sim["summary"]["mesh_frequency_hz"], out / "spectrum.png",
+                                     ylabel="amplitude [N]", max_order=12,
+                                     title=f"Amplitude spectrum of the planet-1 sun-mesh force ({model.mesh_labels[j]}, "
+                                           "mean removed), peaks labelled by mesh order"))
     return [str(p) for p in figs]
 
 
