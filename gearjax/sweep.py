@@ -546,9 +546,55 @@ def _assemble(model, values, pieces, spp, n_periods, n_per_period, n_devices=1) 
     )
 
 
+_FAST_KWARGS = ("n_periods", "n_transient", "saveat", "steps_per_period", "stability", "y0")
+
+
+def _fast(model, where, v, lanes, periods, kw, *, chunk_size, progress) -> SweepResult:
+    """method="fast": :func:`gearjax.fast_fixed.fixed_sweep` (the specialised batch kernel, same
+    equations, step rule and sample times as the fixed path at exact step counts) on one model per
+    lane, with the mesh forces evaluated at the samples afterwards."""
+    from .dynamics import mesh_forces
+    from .fast_fixed import fixed_sweep
+
+    bad = sorted(set(kw) - set(_FAST_KWARGS))
+    if bad:
+        raise ValueError(f"method='fast' takes only {', '.join(_FAST_KWARGS)} (and `period`); got {', '.join(bad)}.")
+    if kw.get("saveat", "poincare") != "poincare":
+        raise ValueError("method='fast' saves Poincaré samples only (`saveat='poincare'`); use method='fixed' "
+                         "for dense windows.")
+    S = _n_lanes(lanes)
+    models = [_replace(model, where, tuple(a[i] for a in lanes)) for i in range(S)]
+    y0 = kw.get("y0", "static")
+    if y0 is None:
+        y0 = "static"
+    elif not isinstance(y0, str):
+        q0, qd0 = (y0 if isinstance(y0, (tuple, list)) else np.split(np.asarray(y0, dtype=float), 2))
+        y0 = np.concatenate([np.ravel(np.asarray(q0, dtype=float)), np.ravel(np.asarray(qd0, dtype=float))])
+    n_tr = kw.get("n_transient") or 0
+    if not (isinstance(n_tr, (int, np.integer)) and n_tr >= 0):
+        raise ValueError(f"method='fast' needs `n_transient` as a whole number of periods ≥ 0; got {n_tr!r}.")
+    t0 = time.perf_counter()
+    r = fixed_sweep(models, n_periods=int(kw["n_periods"]), n_transient=int(n_tr), period=periods,
+                    steps_per_period=kw.get("steps_per_period"), stability=kw.get("stability", 1.0), y0=y0,
+                    chunk_size=chunk_size or 32)
+    stacked = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
+    force = eqx.filter_jit(jax.vmap(mesh_forces))(stacked, r.ts, r.q, r.qdot)
+    periods_run = np.asarray(r.period)
+    total = int(n_tr) + int(kw["n_periods"])
+    if callable(progress):
+        progress(S, f"fast kernel, {S} lanes")
+    elif progress:
+        print(f"[sweep] fast kernel: {S} lanes in {time.perf_counter() - t0:.2f} s", file=sys.stderr, flush=True)
+    res = types.SimpleNamespace(
+        ts=r.ts, q=r.q, qdot=r.qdot, mesh_deflection=r.mesh_deflection, mesh_force=force,
+        t_end=jnp.asarray(total * periods_run), q_end=r.q_end, qdot_end=r.qdot_end, status=r.status,
+        num_steps=jnp.asarray(total * np.asarray(r.steps_per_period)), dt=r.dt, period=r.period)
+    return _assemble(model, v, [(np.arange(S), res)], np.asarray(r.steps_per_period), int(kw["n_periods"]), 1)
+
+
 def _prepare(model, where, values, method, simulate_kwargs):
-    if method not in ("adaptive", "implicit", "fixed"):
-        raise ValueError(f"`method` must be 'adaptive', 'implicit' or 'fixed'; got {method!r}.")
+    if method not in ("adaptive", "implicit", "fixed", "fast"):
+        raise ValueError(f"`method` must be 'fixed', 'fast', 'adaptive' or 'implicit'; got {method!r}.")
     if not isinstance(model, GearTrainModel) or not is_concrete(model):
         raise ValueError("`model` must be a concrete GearTrainModel (call sweep outside jit).")
     kw = dict(simulate_kwargs)
@@ -585,8 +631,12 @@ def sweep(
     - `where`, `values`: see the module docstring (``eqx.tree_at`` selection; (S,), (S, k),
       (S, *leaf.shape), or a tuple of per-leaf arrays).
     - `method`: "fixed" (default: RK4, per-value steps per period, lanes bucketed by step count),
-      "adaptive" or "implicit" (one common `max_steps`; lanes of a ``vmap`` advance in lock step, so
-      a chunk costs as much as its slowest lane).
+      "fast" (the same RK4 equations, step rule and Poincaré samples through the specialised batch
+      kernel of :func:`gearjax.fast_fixed.fixed_sweep`: each lane at its exact
+      :func:`~gearjax.solve.fixed_step_count`, one compilation for every chunk, no gradient;
+      meshes and loads only, ``saveat="poincare"``, one device; the fastest CPU path, see
+      ``benchmarks/RESULTS.md``), "adaptive" or "implicit" (one common `max_steps`; lanes of a
+      ``vmap`` advance in lock step, so a chunk costs as much as its slowest lane).
     - `chunk_size`: at most this many lanes per ``jit(vmap)`` call (None: a whole bucket at once).
     - `progress`: one line per chunk on stderr; or a callable ``progress(n_lanes_done, note)``
       called after every chunk (e.g. ``gearjax.cli.common.Progress.update``).
@@ -608,6 +658,10 @@ def sweep(
     """
     mesh = sweep_mesh(devices)
     kw, v, lanes, periods, n_periods, n_pp = _prepare(model, where, values, method, simulate_kwargs)
+    if method == "fast":
+        if mesh is not None:
+            raise ValueError("method='fast' runs on one device (its chunks run on CPU threads); drop `devices`.")
+        return _fast(model, where, v, lanes, periods, kw, chunk_size=chunk_size, progress=progress)
     y0_lanes = _shared_y0(kw, _n_lanes(lanes))
     pieces, spp = _execute(model, where, v, lanes, periods, y0_lanes, kw, method=method, chunk_size=chunk_size,
                            progress=progress, step_grid=step_grid, mesh=mesh)

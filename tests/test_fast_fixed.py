@@ -115,3 +115,21 @@ def test_bad_input():
                      clutches=[nw.Clutch("c", "p", "g", mu_static=0.1, normal_force=100.0, r_outer=0.04)])
     with pytest.raises(ValueError, match="meshes and loads only"):
         fixed_sweep(nw.assemble(net), n_periods=2)
+
+
+def test_sweep_method_fast_equals_fixed_path_at_exact_counts():
+    """gearjax.sweep(method="fast") is the fixed path (exact step counts) through the batch kernel:
+    the same Poincaré samples, mesh forces and step counts; bad options name themselves."""
+    from gearjax.sweep import sweep
+
+    model = pair(te_freq=2 * F0)
+    kw = dict(n_transient=3, n_periods=4, y0="zero", progress=False)
+    a = sweep(model, freq, VALS, method="fast", **kw)
+    b = sweep(model, freq, VALS, method="fixed", step_grid=None, **kw)
+    np.testing.assert_array_equal(np.asarray(a.steps_per_period), np.asarray(b.steps_per_period))
+    for name in ("ts", "q", "qdot", "mesh_deflection", "mesh_force", "q_end", "t_end", "num_steps"):
+        assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, name
+    with pytest.raises(ValueError, match="rtol"):
+        sweep(model, freq, VALS, method="fast", n_periods=2, rtol=1e-6, progress=False)
+    with pytest.raises(ValueError, match="poincare"):
+        sweep(model, freq, VALS, method="fast", n_periods=2, saveat="dense", progress=False)

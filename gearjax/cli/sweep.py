@@ -271,6 +271,9 @@ def _common_checks(args):
         raise UserError(f"`--stability` must be > 0, got {args.stability}")
     if args.chunk is not None and args.chunk < 1:
         raise UserError(f"`--chunk` must be ≥ 1, got {args.chunk}")
+    if args.method == "fast" and (args.command != "bifurcation" or args.samples != 1 or args.devices):
+        raise UserError("`--method fast` saves one Poincaré sample per period on one device: use it with "
+                        "`gearjax bifurcation --samples 1` and without `--devices`")
 
 
 def run_sweep(args, *, saveat: str, n_per_period: int, check=None):
@@ -304,11 +307,16 @@ def run_sweep(args, *, saveat: str, n_per_period: int, check=None):
             raise UserError("the model has no mesh frequency (no tooth numbers or zero speed): cannot sweep")
         periods[i] = 1.0 / float(np.max(f))
     t1 = time.perf_counter()
+    extra = {} if args.method == "fast" else dict(saveat=saveat, n_per_period=n_per_period, devices=devices)
     with Progress(args.command, total=values.size, quiet=args.quiet) as pr:
-        res = sw.sweep(base, where, cols, method=args.method, period=periods, n_periods=args.periods,
-                       n_transient=args.transient, saveat=saveat, n_per_period=n_per_period,
-                       stability=args.stability, chunk_size=args.chunk, devices=devices,
-                       progress=False if args.quiet else pr.update)
+        try:
+            res = sw.sweep(base, where, cols, method=args.method, period=periods, n_periods=args.periods,
+                           n_transient=args.transient, stability=args.stability, chunk_size=args.chunk,
+                           progress=False if args.quiet else pr.update, **extra)
+        except ValueError as exc:
+            if args.method != "fast":
+                raise
+            raise UserError(f"--method fast: {str(exc).replace('use gearjax.sweep.sweep', 'use --method fixed')}") from None
     t_sweep = time.perf_counter() - t1
     facts = {
         "quantity": QUANTITIES[key][0], "option": "--" + key.replace("_", "-"), "unit": QUANTITIES[key][1],
@@ -589,8 +597,9 @@ def _common_args(p, *, periods: int, transient: int):
     p.add_argument("--periods", type=int, default=periods,
                    help=f"steady-state periods kept per value (default {periods}); the period is the fastest mesh's")
     p.add_argument("--transient", type=int, default=transient, help=f"periods discarded first (default {transient})")
-    p.add_argument("--method", choices=["fixed", "adaptive"], default="fixed",
-                   help="fixed-step RK4, lanes bucketed by step count (default), or adaptive Tsit5")
+    p.add_argument("--method", choices=["fixed", "fast", "adaptive"], default="fixed",
+                   help="fixed-step RK4, lanes bucketed by step count (default); fast: the same RK4 through the "
+                        "batch kernel at exact step counts (bifurcation only; meshes and loads only); or adaptive Tsit5")
     p.add_argument("--stability", type=float, default=1.0, help="fixed step: bound on ρ·h (default 1)")
     p.add_argument("--chunk", type=int, help="at most this many values per compiled call (memory)")
     p.add_argument("--devices", help="shard the values over 'all' devices or the first K (default one device)")
