@@ -162,6 +162,21 @@ def main(argv=None):
               f"Δ vs numba {row['gearjax_vs_numba_max_rel']:.1e}  load {loads[-1]:.1f}", flush=True)
         if S == S_max:
             keep = dict(freqs=freqs, ms=ms, q0=q0, spp=spp, y0=y0, q_fixed=np.asarray(r.q), q_numba=out_nb[:, :, :7])
+    # the user's call at the largest size: gearjax.sweep.sweep(method="fast") end to end (per-lane
+    # static start, the kernel on all cores, mesh forces at the samples), warm, against numba's median
+    from gearjax.sweep import sweep as gj_sweep
+
+    sw_kw = dict(method="fast", n_transient=NT, n_periods=NP, stability=args.stability, progress=False)
+    gj_sweep(model, where, keep["freqs"], **sw_kw)
+    t0 = time.perf_counter()
+    rs = gj_sweep(model, where, keep["freqs"], **sw_kw)
+    t_sw = time.perf_counter() - t0
+    record["sweep_fast_api"] = {"S": S_max, "wall_s": t_sw, "numba_s": record["fixed"][str(S_max)]["numba_s"],
+                                "ratio": t_sw / record["fixed"][str(S_max)]["numba_s"],
+                                "vs_fixed_sweep_max_rel": rel_err(rs.q, keep["q_fixed"])}
+    print(f"[sweep(method='fast') S={S_max}] {t_sw:.3f} s end to end; ratio to numba "
+          f"{record['sweep_fast_api']['ratio']:.2f}; vs fixed_sweep {record['sweep_fast_api']['vs_fixed_sweep_max_rel']:.1e}",
+          flush=True)
     # float32 at the largest size
     kw = dict(n_transient=NT, n_periods=NP, y0=keep["y0"], steps_per_period=keep["spp"], chunk_size=chunk_for(S_max),
               threads=args.threads)
@@ -328,6 +343,12 @@ def results_markdown(rec) -> str:
         L.append(f"| {S} | {r['steps_per_period_range'][0]}–{r['steps_per_period_range'][1]} | {r['gearjax_s']:.3f} | "
                  f"{r['numba_s']:.3f} | **{r['ratio_median']:.2f}** ({', '.join(f'{x:.2f}' for x in r['ratios'])}) | "
                  f"{r['compile_s']:.1f} | {rec['numba_compile_s']:.1f} | {r['gearjax_vs_numba_max_rel']:.1e} |")
+    if "sweep_fast_api" in rec:
+        a = rec["sweep_fast_api"]
+        L += ["", f"The user's call, `gearjax.sweep.sweep(model, where, freqs, method=\"fast\")`, at {a['S']} frequencies, "
+              f"warm, end to end (each lane's quasi-static start, the kernel on every core, mesh forces at the "
+              f"samples): {a['wall_s']:.3f} s, **{a['ratio']:.2f}×** numba's median above; its samples equal "
+              f"`fixed_sweep`'s to {a['vs_fixed_sweep_max_rel']:.1e}."]
     f32 = rec.get("fixed_float32")
     if f32:
         S = f32["S"]

@@ -76,6 +76,7 @@ host (several devices of one process).
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 import types
@@ -546,6 +547,13 @@ def _assemble(model, values, pieces, spp, n_periods, n_per_period, n_devices=1) 
     )
 
 
+@eqx.filter_jit
+def _lane_mesh_forces(models, ts, q, qdot):
+    from .dynamics import mesh_forces
+
+    return jax.vmap(mesh_forces)(models, ts, q, qdot)
+
+
 _FAST_KWARGS = ("n_periods", "n_transient", "saveat", "steps_per_period", "stability", "y0")
 
 
@@ -553,7 +561,6 @@ def _fast(model, where, v, lanes, periods, kw, *, chunk_size, progress) -> Sweep
     """method="fast": :func:`gearjax.fast_fixed.fixed_sweep` (the specialised batch kernel, same
     equations, step rule and sample times as the fixed path at exact step counts) on one model per
     lane, with the mesh forces evaluated at the samples afterwards."""
-    from .dynamics import mesh_forces
     from .fast_fixed import fixed_sweep
 
     bad = sorted(set(kw) - set(_FAST_KWARGS))
@@ -576,9 +583,9 @@ def _fast(model, where, v, lanes, periods, kw, *, chunk_size, progress) -> Sweep
     t0 = time.perf_counter()
     r = fixed_sweep(models, n_periods=int(kw["n_periods"]), n_transient=int(n_tr), period=periods,
                     steps_per_period=kw.get("steps_per_period"), stability=kw.get("stability", 1.0), y0=y0,
-                    chunk_size=chunk_size or 32)
+                    chunk_size=chunk_size or 32, threads=max(1, min(os.cpu_count() or 1, -(-S // (chunk_size or 32)))))
     stacked = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
-    force = eqx.filter_jit(jax.vmap(mesh_forces))(stacked, r.ts, r.q, r.qdot)
+    force = _lane_mesh_forces(stacked, r.ts, r.q, r.qdot)
     periods_run = np.asarray(r.period)
     total = int(n_tr) + int(kw["n_periods"])
     if callable(progress):
