@@ -123,7 +123,7 @@ def test_sweep_method_fast_equals_fixed_path_at_exact_counts():
     from gearjax.sweep import sweep
 
     model = pair(te_freq=2 * F0)
-    kw = dict(n_transient=3, n_periods=4, y0="zero", progress=False)
+    kw = dict(n_transient=3, n_periods=4, y0="zero", progress=False, steps_per_period=24)  # one compilation each
     a = sweep(model, freq, VALS, method="fast", **kw)
     b = sweep(model, freq, VALS, method="fixed", step_grid=None, **kw)
     np.testing.assert_array_equal(np.asarray(a.steps_per_period), np.asarray(b.steps_per_period))
