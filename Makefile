@@ -22,7 +22,7 @@ demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python examples/demo.py --out $(OUT)
 
 test: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n $(TEST_WORKERS)
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --durations=25
 
 BENCH_STAMP := $(VENV)/.installed-bench
 DOCS_STAMP := $(VENV)/.installed-docs
