@@ -29,6 +29,7 @@ _PUBLIC = {
     "load_train": "trains", "load_preset": "config", "list_presets": "config",
     # solving and analysis
     "simulate": "solve", "SimulationResult": "solve",
+    "SteadyWindow": "solve", "FixedSteps": "solve", "Adaptive": "solve",
     "static_equilibrium": "static", "static_load_sharing": "static",
     "natural_modes": "modal", "classify_modes": "modal",
     "load_sharing": "analysis", "dynamic_factor": "analysis", "spectrum": "analysis",

@@ -4,6 +4,12 @@ One entry point, :func:`simulate`: a transient (discarded) followed by a steady-
 whole number of periods, sampled once per period (Poincaré section) or on a dense grid of
 `n_per_period` points per period, or at given times.
 
+Options, in the style of diffrax's ``diffeqsolve`` (one object per concern instead of string
+switches): ``simulate(model, window, step)`` with a :class:`SteadyWindow` (window length,
+transient, period, save times, gradient rule of the transient) and a step rule,
+:class:`FixedSteps` or :class:`Adaptive` (default). The keyword form
+``simulate(model, n_periods=4, method="fixed", ...)`` is kept and means the same objects.
+
 Methods:
 
 - ``"adaptive"`` (default): explicit Tsit5 with a PID step-size controller (diffrax). For the exact
@@ -92,8 +98,8 @@ from .dynamics import (
 )
 from .model import GearTrainModel
 
-__all__ = ["RK4", "SimulationResult", "simulate", "fixed_step_count", "mesh_period", "STATUS",
-           "PERIODICITY_WARN", "STABILITY_ACCURATE", "STABILITY_MAX"]
+__all__ = ["RK4", "SimulationResult", "simulate", "SteadyWindow", "FixedSteps", "Adaptive", "fixed_step_count",
+           "mesh_period", "STATUS", "PERIODICITY_WARN", "STABILITY_ACCURATE", "STABILITY_MAX"]
 
 STATUS = {0: "ok", 1: "max_steps reached", 2: "non-finite state", 3: "solver failure"}
 
@@ -301,10 +307,186 @@ def _status(result, finite) -> Array:
 
 
 # --------------------------------------------------------------------------------------------
-# Cores (jitted once per static configuration)
+# Options of simulate (the style of diffrax's diffeqsolve: solver / stepsize_controller /
+# adjoint / saveat objects instead of string switches)
 # --------------------------------------------------------------------------------------------
 
 _TRANSIENT_GRADIENTS = ("stop", "periodic", "full")
+_ADJOINTS = ("recursive", "forward")
+
+
+def _check_adjoint(adjoint) -> None:
+    if isinstance(adjoint, str) and adjoint in _ADJOINTS:
+        return
+    if isinstance(adjoint, dfx.AbstractAdjoint):
+        return
+    raise ValueError(f"`adjoint` must be 'recursive', 'forward' or a diffrax adjoint; got {adjoint!r}.")
+
+
+def _diffrax_adjoint(adjoint) -> dfx.AbstractAdjoint:
+    if isinstance(adjoint, str):
+        return dfx.RecursiveCheckpointAdjoint() if adjoint == "recursive" else dfx.ForwardMode()
+    return adjoint
+
+
+class SteadyWindow(eqx.Module):
+    """What :func:`simulate` integrates and saves: a discarded transient, then a steady-state window
+    of a whole number of periods (the ``saveat`` of diffrax's ``diffeqsolve``, plus the transient).
+
+    **Fields** (all optional but the window length):
+
+    - `n_periods` (int ≥ 1, the only positional field) or `t_steady` [s] (> 0; rounded to the nearest
+      whole number of periods, at least 1): the window length. Exactly one of the two.
+    - `n_transient` (whole periods, ≥ 0) or `t_transient` [s] (≥ 0): the discarded transient
+      (default none). At most one of the two.
+    - `period` [s] (> 0): the period T; default the slowest mesh period 1/min f_j
+      (:func:`mesh_period`; pass the carrier period for carrier-periodic analyses). May be traced.
+    - `saveat`: ``"poincare"`` (default: once per period, at t_s + kT), ``"dense"`` (`n_per_period`
+      points per period, t_s + iT/n_per_period, the endpoint excluded so the window is a whole number
+      of periods), or an increasing 1-D array of times [s] ≥ the transient end (the run then ends at
+      the later of the last time and t_s + n_periods·T). An array is kept in the field `ts` and
+      `saveat` then reads ``"times"``.
+    - `n_per_period` (int ≥ 1, default 32): samples per period of ``"dense"``.
+    - `gradient`: how derivatives treat the transient (see the module docstring, "Gradients").
+      ``"periodic"`` (default): the window start gets the sensitivity of the period-1 orbit, by
+      implicit differentiation of the one-period map (free without a derivative; warns when
+      `periodicity_error` > :data:`PERIODICITY_WARN`). ``"stop"``: the transient end state is a
+      constant (exact only for a window long against the slowest decay time). ``"full"``:
+      differentiate through the transient too (the exact derivative of the whole finite run).
+
+    Integer and string fields are static (hashable: an instance can be a ``jax.jit`` static
+    argument when its float fields are Python numbers); `t_steady`, `n_transient`, `t_transient`,
+    `period` and `ts` are pytree leaves. Equivalent to the keywords of the same names of
+    :func:`simulate` (`gradient` ↔ `transient_gradient`).
+    """
+
+    n_periods: int | None = eqx.field(static=True)
+    t_steady: float | None
+    n_transient: float | None
+    t_transient: ArrayLike | None
+    period: ArrayLike | None
+    saveat: str = eqx.field(static=True)
+    n_per_period: int = eqx.field(static=True)
+    gradient: str = eqx.field(static=True)
+    ts: ArrayLike | None
+
+    def __init__(self, n_periods: int | None = None, *, t_steady: float | None = None,
+                 n_transient: float | None = None, t_transient: float | None = None,
+                 period: ArrayLike | None = None, saveat: str | ArrayLike = "poincare",
+                 n_per_period: int = 32, gradient: str = "periodic"):
+        self.n_periods = n_periods
+        self.t_steady = t_steady
+        self.n_transient = n_transient
+        self.t_transient = t_transient
+        self.period = period
+        self.n_per_period = n_per_period
+        self.gradient = gradient
+        if isinstance(saveat, str):
+            self.saveat, self.ts = saveat, None
+        elif saveat is None:
+            raise ValueError("`saveat` must be 'poincare', 'dense' or an array of times; got None.")
+        else:
+            self.saveat, self.ts = "times", saveat
+
+    def __check_init__(self):
+        _check_pos("n_periods", self.n_periods, integer=True)
+        _check_pos("t_steady", self.t_steady)
+        _check_pos("n_transient", self.n_transient, allow_zero=True, integer=True)
+        _check_pos("t_transient", self.t_transient, allow_zero=True)
+        _check_pos("period", self.period)
+        _check_pos("n_per_period", self.n_per_period, integer=True)
+        if self.gradient not in _TRANSIENT_GRADIENTS:
+            raise ValueError(f"`gradient` must be one of {_TRANSIENT_GRADIENTS}; got {self.gradient!r}.")
+        if (self.n_periods is None) == (self.t_steady is None):
+            raise ValueError("Give exactly one of `n_periods` (whole periods) and `t_steady` [s].")
+        if self.n_transient is not None and self.t_transient is not None:
+            raise ValueError("Give at most one of `n_transient` and `t_transient`.")
+        if self.ts is None:
+            if self.saveat not in ("poincare", "dense"):
+                raise ValueError(f"`saveat` must be 'poincare', 'dense' or an array of times; got {self.saveat!r}.")
+        elif np.ndim(self.ts) != 1 or np.size(self.ts) == 0:
+            raise ValueError("`saveat` times must be a non-empty 1-D array [s].")
+
+
+class FixedSteps(eqx.Module):
+    """Step rule of :func:`simulate`: a constant step h = T / `steps_per_period` (a whole fraction of
+    the period; the ``ConstantStepSize`` of diffrax, with the step count chosen for you).
+
+    **Fields:**
+
+    - `steps_per_period` (int ≥ 1, a multiple of the window's samples per period): default
+      :func:`fixed_step_count` (needs a concrete model), the smallest count with ρ·h ≤ `stability`.
+    - `stability` (in (0, 2√2], default 1): the ρ·h bound, ρ the fastest linearised rate
+      [scaled 1/τ] at peak mesh stiffness; above :data:`STABILITY_ACCURATE` (1) it warns, beyond
+      RK4's boundary :data:`STABILITY_MAX` it is refused (module docstring, "Fixed-step accuracy").
+      Unused when `steps_per_period` is given.
+    - `solver`: None (default: the built-in classical RK4 kernel, :class:`RK4`) or any diffrax
+      solver, driven through its own ``step``.
+    - `max_steps` (int ≥ 1) and `adjoint` (``"recursive"``, ``"forward"`` or a diffrax adjoint):
+      only for a window saved at explicit times, which runs ``diffeqsolve`` with
+      ``ConstantStepSize`` and Hermite interpolation (default budget: the steps to the end + 16).
+      The Poincaré/dense path is a ``lax.scan`` differentiated directly.
+
+    Equivalent to ``method="fixed"`` with the keywords of the same names.
+    """
+
+    steps_per_period: int | None = eqx.field(static=True, default=None)
+    stability: float = 1.0
+    solver: dfx.AbstractSolver | None = None
+    max_steps: int | None = eqx.field(static=True, default=None)
+    adjoint: str | dfx.AbstractAdjoint = eqx.field(static=True, default="recursive")
+
+    def __check_init__(self):
+        _check_pos("steps_per_period", self.steps_per_period, integer=True)
+        _check_pos("stability", self.stability)
+        _check_pos("max_steps", self.max_steps, integer=True)
+        _check_adjoint(self.adjoint)
+
+
+class Adaptive(eqx.Module):
+    """Step rule of :func:`simulate`: an adaptive diffrax solve with a PID step-size controller
+    (the ``solver`` + ``stepsize_controller`` + ``adjoint`` of diffrax's ``diffeqsolve``).
+
+    **Fields:**
+
+    - `rtol` (> 0, default 1e-8), `atol` (≥ 0, default 1e-10): ``PIDController`` tolerances on the
+      scaled state (size O(1): lengths in units of the backlash or static deflection).
+    - `max_steps` (int ≥ 1): step budget per solve; default from an estimate of the steps needed
+      (×8 for an implicit solver).
+    - `dt0` (> 0): initial scaled step; None (default) lets diffrax choose.
+    - `solver`: a diffrax solver; None (default): ``Tsit5`` (explicit), or ``Kvaerno5`` with
+      `implicit` True.
+    - `implicit`: the stiff variant (``Kvaerno5`` by default, 8× the step budget; penalty contact,
+      stiff supports). None (default): True exactly when `solver` is a diffrax implicit solver.
+    - `adjoint`: ``"recursive"`` (default, ``RecursiveCheckpointAdjoint``), ``"forward"``
+      (``ForwardMode``) or a diffrax adjoint.
+    - `declare_jumps` (default True): give the rectangular stiffness law's switching instants to the
+      controller (``ClipStepSizeController(jump_ts=...)``).
+
+    Equivalent to ``method="adaptive"`` (``"implicit"``: `implicit` True) with the keywords of the
+    same names.
+    """
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_steps: int | None = eqx.field(static=True, default=None)
+    dt0: float | None = None
+    solver: dfx.AbstractSolver | None = None
+    implicit: bool | None = eqx.field(static=True, default=None)
+    adjoint: str | dfx.AbstractAdjoint = eqx.field(static=True, default="recursive")
+    declare_jumps: bool = eqx.field(static=True, default=True)
+
+    def __check_init__(self):
+        _check_pos("rtol", self.rtol)
+        _check_pos("atol", self.atol, allow_zero=True)
+        _check_pos("max_steps", self.max_steps, integer=True)
+        _check_pos("dt0", self.dt0)
+        _check_adjoint(self.adjoint)
+
+
+# --------------------------------------------------------------------------------------------
+# Cores (jitted once per static configuration)
+# --------------------------------------------------------------------------------------------
 
 
 def _warn_not_periodic(resid) -> None:
@@ -614,122 +796,216 @@ def _initial_state(model, system, y0):
     return to_scaled_state(system.scales, q0, qd0)
 
 
+class _Default:
+    """A keyword default of :func:`simulate` that tells "not given" from "given the default value"
+    (so a legacy keyword next to an option object can be refused); its repr is the value."""
+
+    __slots__ = ("value",)
+
+    def __init__(self, value):
+        self.value = value
+
+    def __repr__(self) -> str:
+        return repr(self.value)
+
+
+# legacy keywords of simulate, by the option object that replaces them
+_WINDOW_KEYWORDS = {"n_periods": "n_periods", "t_steady": "t_steady", "n_transient": "n_transient",
+                    "t_transient": "t_transient", "period": "period", "saveat": "saveat",
+                    "n_per_period": "n_per_period", "transient_gradient": "gradient"}
+_STEP_KEYWORDS = ("method", "solver", "rtol", "atol", "max_steps", "dt0", "steps_per_period", "stability",
+                  "adjoint", "declare_jumps")
+
+
 def simulate(
     model: GearTrainModel,
+    window: SteadyWindow | None = None,
+    step: FixedSteps | Adaptive | None = None,
     *,
-    n_periods: int | None = None,
-    t_steady: float | None = None,
-    n_transient: int | float | None = None,
-    t_transient: float | None = None,
-    period: ArrayLike | None = None,
+    n_periods: int | None = _Default(None),
+    t_steady: float | None = _Default(None),
+    n_transient: float | None = _Default(None),
+    t_transient: float | None = _Default(None),
+    period: ArrayLike | None = _Default(None),
     y0: Any = None,
-    saveat: str | ArrayLike = "poincare",
-    n_per_period: int = 32,
-    method: str = "adaptive",
-    solver: dfx.AbstractSolver | None = None,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    max_steps: int | None = None,
-    dt0: float | None = None,
-    steps_per_period: int | None = None,
-    stability: float = 1.0,
-    adjoint: str | dfx.AbstractAdjoint = "recursive",
-    transient_gradient: str = "periodic",
+    saveat: str | ArrayLike = _Default("poincare"),
+    n_per_period: int = _Default(32),
+    method: str = _Default("adaptive"),
+    solver: dfx.AbstractSolver | None = _Default(None),
+    rtol: float = _Default(1e-8),
+    atol: float = _Default(1e-10),
+    max_steps: int | None = _Default(None),
+    dt0: float | None = _Default(None),
+    steps_per_period: int | None = _Default(None),
+    stability: float = _Default(1.0),
+    adjoint: str | dfx.AbstractAdjoint = _Default("recursive"),
+    transient_gradient: str = _Default("periodic"),
     scaled: bool = True,
     omega_ref: ArrayLike | None = None,
     length_scale: ArrayLike | None = None,
-    declare_jumps: bool = True,
+    declare_jumps: bool = _Default(True),
     check: bool = True,
 ) -> SimulationResult:
     """Integrate `model` through a transient and return a steady-state window.
 
-    **Arguments** (keyword only):
+    The interface follows diffrax's ``diffeqsolve(terms, solver, ..., saveat=, stepsize_controller=,
+    adjoint=)``: what to integrate and save is one object, how to step is another.
+
+    - `window`: a :class:`SteadyWindow` (window length, transient, period, save times, gradient
+      rule of the transient).
+    - `step`: :class:`FixedSteps` (constant RK4 step, a whole fraction of the period) or
+      :class:`Adaptive` (diffrax solver + PID controller, with its adjoint); default ``Adaptive()``.
+
+    ``simulate(model, SteadyWindow(4, n_transient=20), FixedSteps())`` is
+    ``simulate(model, n_periods=4, n_transient=20, method="fixed")``: the keywords below are kept
+    and are translated into the two objects (same defaults, bit-identical results), so
+    ``simulate(model, n_periods=4)`` is the one-line default call. A keyword may not be given
+    together with the object that holds it (``ValueError`` naming both); keywords of the other
+    object may be mixed in (``simulate(model, n_periods=4, step=FixedSteps())``).
+
+    **Window keywords** (→ :class:`SteadyWindow`; keyword only):
 
     - `n_periods` (int) or `t_steady` [s]: the window length in whole periods (`t_steady` is rounded
       to the nearest whole number of periods, at least 1).
     - `n_transient` (periods) or `t_transient` [s]: the discarded transient (default 0).
     - `period` [s]: the period; default the slowest mesh period 1/min f_j (pass the carrier period
       for carrier-periodic analyses).
-    - `y0`: None or "static" (the quasi-static equilibrium at t = 0 with the model's backlash law,
-      :func:`gearjax.static.static_equilibrium`, zero velocity; the linear mean-stiffness
-      deflection, with a warning, when there is none), "zero", (q0, qdot0) or an array (2n,),
-      physical units.
     - `saveat`: "poincare" (once per period, at t_s + kT), "dense" (`n_per_period` points per period,
       t_s + iT/n_per_period, the endpoint excluded so the window is a whole number of periods), or an
       increasing array of times [s] ≥ the transient end (the run then ends at the later of the
       last time and t_s + n_periods·T).
+    - `transient_gradient` (the window's `gradient`): how derivatives treat the transient.
+      "periodic" (default): the window start gets the sensitivity of a period-1 orbit by implicit
+      differentiation of the one-period map (free without a derivative; a derivative costs one
+      period's 2n-tangent Jacobian and one period's parameter derivative, and warns when
+      `periodicity_error` > :data:`PERIODICITY_WARN`; without a transient the window is the run
+      from `y0` and is differentiated as it is). "stop": the transient end state is a constant
+      (``stop_gradient``; exact for the periodic response only once the window is long against the
+      slowest decay time: 4–8× wrong for support stiffnesses of a lightly damped stage with a short
+      window). "full": differentiate through the transient too (the exact derivative of the whole
+      finite run).
+
+    **Step keywords** (→ :class:`FixedSteps` for ``method="fixed"``, :class:`Adaptive` otherwise):
+
     - `method`: "adaptive" (Tsit5 + PID), "implicit" (Kvaerno5 + PID) or "fixed" (RK4, constant step;
       see the module docstring). `solver` overrides the default solver of the method.
     - `rtol`, `atol`: PID tolerances on the scaled state (adaptive/implicit); `max_steps` per solve
       (default from an estimate of the steps needed); `dt0` initial scaled step (None: automatic).
     - `steps_per_period`: fixed path, steps per period (default :func:`fixed_step_count` with
       `stability` = ρ·h bound; see the module docstring on accuracy).
-    - `adjoint`: "recursive" (``RecursiveCheckpointAdjoint``), "forward" (``ForwardMode``) or a
-      diffrax adjoint (adaptive/implicit only).
-    - `transient_gradient`: how derivatives treat the transient. "periodic" (default): the window
-      start gets the sensitivity of a period-1 orbit by implicit differentiation of the one-period
-      map (free without a derivative; a derivative costs one period's 2n-tangent Jacobian and one
-      period's parameter derivative, and warns when `periodicity_error` > :data:`PERIODICITY_WARN`;
-      without a transient the window is the run from `y0` and is differentiated as it is).
-      "stop": the transient end state is a constant (``stop_gradient``; exact for the periodic
-      response only once the window is long against the slowest decay time: 4–8× wrong for support
-      stiffnesses of a lightly damped stage with a short window). "full": differentiate through
-      the transient too (the exact derivative of the whole finite run).
     - `stability`: ρ·h bound of the fixed step, in (0, 2√2]; above 1 it warns (accuracy).
+    - `adjoint`: "recursive" (``RecursiveCheckpointAdjoint``), "forward" (``ForwardMode``) or a
+      diffrax adjoint (adaptive/implicit, and fixed with explicit save times).
+    - `declare_jumps`: give the rectangular law's switching instants to the step-size controller.
+
+    **Other keywords:**
+
+    - `y0`: None or "static" (the quasi-static equilibrium at t = 0 with the model's backlash law,
+      :func:`gearjax.static.static_equilibrium`, zero velocity; the linear mean-stiffness
+      deflection, with a warning, when there is none), "zero", (q0, qdot0) or an array (2n,),
+      physical units.
     - `scaled`, `omega_ref`, `length_scale`: the non-dimensionalisation (see
       :mod:`gearjax.dynamics`); `scaled=False` integrates in physical units (testing only: the
       tolerances then mix metres and seconds).
-    - `declare_jumps`: give the rectangular law's switching instants to the step-size controller.
     - `check`: raise ``RuntimeError`` on failure (needs concrete values: not under ``vmap``/``jit``);
       with False, inspect `result.status`.
-    """
-    # ---------------- argument checks ----------------
-    if method not in ("adaptive", "implicit", "fixed"):
-        raise ValueError(f"`method` must be 'adaptive', 'implicit' or 'fixed'; got {method!r}.")
-    validate_model(model)
-    _check_pos("rtol", rtol)
-    _check_pos("atol", atol, allow_zero=True)
-    _check_pos("n_periods", n_periods, integer=True)
-    _check_pos("t_steady", t_steady)
-    _check_pos("n_transient", n_transient, allow_zero=True, integer=True)
-    _check_pos("t_transient", t_transient, allow_zero=True)
-    _check_pos("period", period)
-    _check_pos("n_per_period", n_per_period, integer=True)
-    _check_pos("max_steps", max_steps, integer=True)
-    _check_pos("steps_per_period", steps_per_period, integer=True)
-    _check_pos("stability", stability)
-    if transient_gradient not in _TRANSIENT_GRADIENTS:
-        raise ValueError(
-            f"`transient_gradient` must be one of {_TRANSIENT_GRADIENTS}; got {transient_gradient!r}."
-        )
-    if (n_periods is None) == (t_steady is None):
-        raise ValueError("Give exactly one of `n_periods` (whole periods) and `t_steady` [s].")
-    if n_transient is not None and t_transient is not None:
-        raise ValueError("Give at most one of `n_transient` and `t_transient`.")
 
+    Under ``jax.jit`` pass the option objects as static arguments (they hash when their float
+    fields are Python numbers) or close over them; ``eqx.filter_jit`` takes them as arguments.
+    """
+    legacy = {
+        "n_periods": n_periods, "t_steady": t_steady, "n_transient": n_transient, "t_transient": t_transient,
+        "period": period, "saveat": saveat, "n_per_period": n_per_period,
+        "transient_gradient": transient_gradient, "method": method, "solver": solver, "rtol": rtol,
+        "atol": atol, "max_steps": max_steps, "dt0": dt0, "steps_per_period": steps_per_period,
+        "stability": stability, "adjoint": adjoint, "declare_jumps": declare_jumps,
+    }
+    given = [k for k, v in legacy.items() if not isinstance(v, _Default)]
+    kw = {k: (v.value if isinstance(v, _Default) else v) for k, v in legacy.items()}
+    if window is not None:
+        if not isinstance(window, SteadyWindow):
+            raise TypeError(f"`window` must be a SteadyWindow; got {type(window).__name__}.")
+        clash = [k for k in given if k in _WINDOW_KEYWORDS]
+        if clash:
+            raise ValueError(
+                f"`{clash[0]}` was given together with `window` (a SteadyWindow): set it as the window's "
+                f"field `{_WINDOW_KEYWORDS[clash[0]]}`, or pass the keywords alone, not both.")
+    if step is not None:
+        if not isinstance(step, (FixedSteps, Adaptive)):
+            raise TypeError(f"`step` must be FixedSteps or Adaptive; got {type(step).__name__}.")
+        clash = [k for k in given if k in _STEP_KEYWORDS]
+        if clash:
+            raise ValueError(
+                f"`{clash[0]}` was given together with `step` (a {type(step).__name__}): set it in the "
+                "step object (`method` is chosen by its class: FixedSteps or Adaptive), or pass the "
+                "keywords alone, not both.")
+    if step is None and kw["method"] not in ("adaptive", "implicit", "fixed"):
+        raise ValueError(f"`method` must be 'adaptive', 'implicit' or 'fixed'; got {kw['method']!r}.")
+    validate_model(model)
+    if window is None or step is None:
+        window, step = _options_from_keywords(window, step, kw)
+    return _simulate(model, window, step, y0=y0, scaled=scaled, omega_ref=omega_ref,
+                     length_scale=length_scale, check=check)
+
+
+def _options_from_keywords(window, step, kw):
+    """The option objects of the legacy keywords `kw` (for the objects not given), after the
+    checks simulate has always made on them, in its order and with its messages."""
+    for name, allow_zero, integer in (
+        ("rtol", False, False), ("atol", True, False), ("n_periods", False, True), ("t_steady", False, False),
+        ("n_transient", True, True), ("t_transient", True, False), ("period", False, False),
+        ("n_per_period", False, True), ("max_steps", False, True), ("steps_per_period", False, True),
+        ("stability", False, False),
+    ):
+        _check_pos(name, kw[name], allow_zero=allow_zero, integer=integer)
+    if kw["transient_gradient"] not in _TRANSIENT_GRADIENTS:
+        raise ValueError(
+            f"`transient_gradient` must be one of {_TRANSIENT_GRADIENTS}; got {kw['transient_gradient']!r}."
+        )
+    if window is None:
+        window = SteadyWindow(
+            None if kw["n_periods"] is None else int(kw["n_periods"]), t_steady=kw["t_steady"],
+            n_transient=kw["n_transient"], t_transient=kw["t_transient"], period=kw["period"],
+            saveat=kw["saveat"], n_per_period=int(kw["n_per_period"]), gradient=kw["transient_gradient"])
+    if step is None:
+        ms = None if kw["max_steps"] is None else int(kw["max_steps"])
+        if kw["method"] == "fixed":
+            sp = None if kw["steps_per_period"] is None else int(kw["steps_per_period"])
+            step = FixedSteps(sp, kw["stability"], kw["solver"], ms, kw["adjoint"])
+        else:
+            step = Adaptive(kw["rtol"], kw["atol"], ms, kw["dt0"], kw["solver"],
+                            implicit=kw["method"] == "implicit", adjoint=kw["adjoint"],
+                            declare_jumps=kw["declare_jumps"])
+    return window, step
+
+
+def _simulate(model, window: SteadyWindow, step: FixedSteps | Adaptive, *, y0, scaled, omega_ref,
+              length_scale, check) -> SimulationResult:
+    """The one code path of :func:`simulate`, from the option objects (validated on construction)."""
+    fixed = isinstance(step, FixedSteps)
+    period, n_transient, t_transient = window.period, window.n_transient, window.t_transient
     T = mesh_period(model) if period is None else jnp.asarray(period, dtype=float)
-    if t_steady is not None:
+    n_periods = window.n_periods
+    if window.t_steady is not None:
         if not is_concrete(T):
             raise ValueError("`t_steady` needs a concrete period; pass `n_periods` instead.")
-        n_periods = max(1, int(round(float(t_steady) / float(T))))
+        n_periods = max(1, int(round(float(window.t_steady) / float(T))))
     n_periods = int(n_periods)
 
     system = make_system(model, scaled=scaled, omega_ref=omega_ref, length_scale=length_scale)
     w = system.scales.omega_ref
     y0s = _initial_state(model, system, y0)
 
-    explicit_ts = not isinstance(saveat, str)
-    if not explicit_ts and saveat not in ("poincare", "dense"):
-        raise ValueError(f"`saveat` must be 'poincare', 'dense' or an array of times; got {saveat!r}.")
-    n_pp = 1 if (not explicit_ts and saveat == "poincare") else int(n_per_period)
+    explicit_ts = window.ts is not None
+    n_pp = 1 if window.saveat == "poincare" else int(window.n_per_period)
 
-    # ---------------- fixed step ----------------
-    if method == "fixed" and not explicit_ts:
-        if steps_per_period is None:
-            steps_per_period = fixed_step_count(
-                model, None if period is None else float(period), stability=stability, n_per_period=n_pp
-            )
-        sp = int(steps_per_period)
+    # ---------------- fixed step, Poincaré/dense: the lax.scan kernel ----------------
+    if fixed and not explicit_ts:
+        sp = step.steps_per_period
+        if sp is None:
+            sp = fixed_step_count(model, None if period is None else float(period), stability=step.stability,
+                                  n_per_period=n_pp)
+        sp = int(sp)
         if sp % n_pp:
             raise ValueError(
                 f"`steps_per_period` ({sp}) must be a multiple of `n_per_period` ({n_pp})."
@@ -743,9 +1019,8 @@ def simulate(
             n_tr_steps = int(math.ceil(float(t_transient) / float(h_t) - 1e-9))
         else:
             n_tr_steps = int(round((n_transient or 0) * sp))
-        solver_ = solver  # None: the built-in RK4 kernel
         taus, ys, tau_end, y_end, status, nsteps, per = _core_fixed(
-            system, y0s, h, n_tr_steps, n_periods, n_pp, stride, solver_, transient_gradient
+            system, y0s, h, n_tr_steps, n_periods, n_pp, stride, step.solver, window.gradient
         )
         res = _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, per, dt=h_t, period=T,
                         steps_per_period=sp, n_periods=n_periods, n_per_period=n_pp)
@@ -753,8 +1028,7 @@ def simulate(
             _raise_on_failure(res, max_steps=None)
         return res
 
-    # ---------------- adaptive / implicit (or fixed with explicit ts) ----------------
-    max_steps_given = max_steps
+    # ---------------- diffeqsolve: adaptive / implicit, or fixed with explicit ts ----------------
     if t_transient is not None:
         t_s = jnp.asarray(t_transient, dtype=float)
     else:
@@ -764,9 +1038,7 @@ def simulate(
         or (t_transient is not None and is_concrete(t_s) and float(t_s) == 0.0)
     )
     if explicit_ts:
-        ts_user = jnp.asarray(saveat, dtype=float)
-        if ts_user.ndim != 1 or ts_user.size == 0:
-            raise ValueError("`saveat` times must be a non-empty 1-D array [s].")
+        ts_user = jnp.asarray(window.ts, dtype=float)
         if is_concrete(ts_user, t_s):
             tsn = np.asarray(ts_user)
             if np.any(np.diff(tsn) < 0) or tsn[0] < float(t_s) - 1e-15:
@@ -779,16 +1051,25 @@ def simulate(
         t_end = t_s + n_periods * T
         n_pp_res = n_pp
 
-    if method == "fixed":  # explicit ts with a constant step: diffeqsolve + Hermite interpolation
-        if steps_per_period is None:
-            steps_per_period = fixed_step_count(model, None if period is None else float(period),
-                                                stability=stability)
-        sp = int(steps_per_period)
+    # Nothing traced → no derivative can be asked for, so the transient need not be a separate
+    # solve (halves the compile time): one solve from 0 that saves only in the window.
+    tols = () if fixed else (step.rtol, step.atol)
+    fuse = (
+        has_transient and window.gradient in ("stop", "periodic")
+        and is_concrete(model, y0s, t_s, T, t_grid, *tols)
+    )
+
+    if fixed:  # explicit ts with a constant step: diffeqsolve + Hermite interpolation
+        sp = step.steps_per_period
+        if sp is None:
+            sp = fixed_step_count(model, None if period is None else float(period), stability=step.stability)
+        sp = int(sp)
         h_t = T / sp
-        solver_ = RK4() if solver is None else solver
-        ctrl_tr = dfx.ConstantStepSize() if has_transient else None
-        ctrl_st = dfx.ConstantStepSize()
+        solver_ = RK4() if step.solver is None else step.solver
+        base = dfx.ConstantStepSize()
         dt0_ = w * h_t
+        jumps = False
+        max_steps = step.max_steps
         if max_steps is None:
             if not is_concrete(t_end):
                 raise ValueError("`max_steps` must be given when times are traced.")
@@ -796,60 +1077,39 @@ def simulate(
     else:
         sp = 0
         h_t = jnp.asarray(jnp.nan)
-        if solver is None:
-            solver_ = dfx.Tsit5() if method == "adaptive" else dfx.Kvaerno5()
+        implicit = (isinstance(step.solver, dfx.AbstractImplicitSolver) if step.implicit is None
+                    else step.implicit)
+        if step.solver is None:
+            solver_ = dfx.Kvaerno5() if implicit else dfx.Tsit5()
         else:
-            solver_ = solver
-        pid = dfx.PIDController(rtol=jnp.asarray(rtol, dtype=float), atol=jnp.asarray(atol, dtype=float))
-        ctrl_tr = pid if has_transient else None
-        ctrl_st = pid
-        if declare_jumps and model.stiffness_law == "rectangular" and is_concrete(model, t_s, t_end):
-            w_c = float(w)
-            jt_tr = _jump_times(model, 0.0, float(t_s)) if has_transient else None
-            jt_st = _jump_times(model, float(t_s), float(t_end))
-            if jt_tr is not None:
-                ctrl_tr = dfx.ClipStepSizeController(pid, jump_ts=jnp.asarray(jt_tr * w_c))
-            if jt_st is not None:
-                ctrl_st = dfx.ClipStepSizeController(pid, jump_ts=jnp.asarray(jt_st * w_c))
-        dt0_ = dt0
-        if max_steps is None:
-            max_steps = _default_max_steps(model, T, t_s, t_end, rtol)
-            if method == "implicit":  # ESDIRK + PID takes ~3-5x the steps of Tsit5 here
+            solver_ = step.solver
+        base = dfx.PIDController(rtol=jnp.asarray(step.rtol, dtype=float), atol=jnp.asarray(step.atol, dtype=float))
+        dt0_ = step.dt0
+        jumps = step.declare_jumps and model.stiffness_law == "rectangular" and is_concrete(model, t_s, t_end)
+        max_steps = step.max_steps
+        if max_steps is None:  # one budget per solve: the fused solve starts at 0
+            max_steps = _default_max_steps(model, T, 0.0 if fuse else t_s, t_end, step.rtol)
+            if implicit:  # ESDIRK + PID takes ~3-5x the steps of Tsit5 here
                 max_steps = min(2**23, 8 * max_steps)
-    if isinstance(adjoint, str):
-        if adjoint == "recursive":
-            adjoint_ = dfx.RecursiveCheckpointAdjoint()
-        elif adjoint == "forward":
-            adjoint_ = dfx.ForwardMode()
-        else:
-            raise ValueError(f"`adjoint` must be 'recursive', 'forward' or a diffrax adjoint; got {adjoint!r}.")
-    else:
-        adjoint_ = adjoint
 
-    # Nothing traced → no derivative can be asked for, so the transient need not be a separate
-    # solve (halves the compile time): one solve from 0 that saves only in the window.
-    fuse = (
-        has_transient and transient_gradient in ("stop", "periodic")
-        and is_concrete(model, y0s, t_s, T, t_grid, rtol, atol)
-    )
+    def controller(a, b):
+        """The base controller, told the rectangular law's switching instants in (a, b) [s]."""
+        jt = _jump_times(model, float(a), float(b)) if jumps else None
+        if jt is None:
+            return base
+        return dfx.ClipStepSizeController(base, jump_ts=jnp.asarray(jt * float(w)))
+
     tau_s = w * t_s
     tau_w0 = tau_s  # the window start (the solve below may start at 0 when fused)
     if fuse:
         tau_s = jnp.zeros_like(tau_s)
-        ctrl_tr = None
-        if method != "fixed":
-            ctrl_st = pid
-            if declare_jumps and model.stiffness_law == "rectangular":
-                jt = _jump_times(model, 0.0, float(t_end))
-                if jt is not None:
-                    ctrl_st = dfx.ClipStepSizeController(pid, jump_ts=jnp.asarray(jt * float(w)))
-            if max_steps_given is None:
-                max_steps = _default_max_steps(model, T, 0.0, t_end, rtol)
-                if method == "implicit":
-                    max_steps = min(2**23, 8 * max_steps)
+        ctrl_tr, ctrl_st = None, controller(0.0, t_end)
+    else:
+        ctrl_tr = controller(0.0, t_s) if has_transient else None
+        ctrl_st = controller(t_s, t_end)
     taus, ys, tau_end, y_end, status, nsteps, per = _core_adaptive(
         system, y0s, tau_s, w * t_grid, w * t_end, solver_, ctrl_tr, ctrl_st, int(max_steps),
-        adjoint_, transient_gradient, dt0_, w * T, tau_w0,
+        _diffrax_adjoint(step.adjoint), window.gradient, dt0_, w * T, tau_w0,
     )
     res = _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, per, dt=h_t, period=T,
                     steps_per_period=sp, n_periods=n_periods, n_per_period=n_pp_res)
