@@ -104,6 +104,48 @@ _FORBIDDEN = {
 _LANE_AXIS = "lanes"
 
 
+def _expand_options(method: str, kw: dict[str, Any]) -> str:
+    """Replace `window` / `step` option objects of :func:`gearjax.solve.simulate` in `kw` by the
+    keywords they stand for (every lane calls simulate with those); a `step` sets the method."""
+    from .solve import Adaptive, FixedSteps, SteadyWindow
+
+    window, step = kw.pop("window", None), kw.pop("step", None)
+    if window is not None:
+        if not isinstance(window, SteadyWindow):
+            raise TypeError(f"`window` must be a gearjax.solve.SteadyWindow; got {type(window).__name__}.")
+        clash = [k for k in ("n_periods", "t_steady", "n_transient", "t_transient", "saveat", "n_per_period",
+                             "transient_gradient", "period") if k in kw]
+        if clash:
+            raise ValueError(f"`{clash[0]}` was given together with `window`: set it in the SteadyWindow.")
+        kw.update(n_periods=window.n_periods, saveat="poincare" if window.ts is None and window.saveat == "poincare"
+                  else (window.saveat if window.ts is None else window.ts),
+                  n_per_period=window.n_per_period, transient_gradient=window.gradient)
+        for name in ("t_steady", "n_transient", "t_transient", "period"):
+            if getattr(window, name) is not None:
+                kw[name] = getattr(window, name)
+        if kw["n_periods"] is None:
+            kw.pop("n_periods")
+    if step is not None:
+        if not isinstance(step, (FixedSteps, Adaptive)):
+            raise TypeError(f"`step` must be gearjax.solve.FixedSteps or Adaptive; got {type(step).__name__}.")
+        fields = (("steps_per_period", "stability", "solver", "max_steps", "adjoint") if isinstance(step, FixedSteps)
+                  else ("rtol", "atol", "max_steps", "dt0", "solver", "adjoint", "declare_jumps"))
+        clash = [k for k in fields if k in kw]
+        if clash:
+            raise ValueError(f"`{clash[0]}` was given together with `step`: set it in the {type(step).__name__}.")
+        for name in fields:
+            val = getattr(step, name)
+            if val is not None and not (name == "adjoint" and val == "recursive"):
+                kw[name] = val
+        if isinstance(step, FixedSteps):
+            return "fast" if method == "fast" else "fixed"
+        import diffrax as dfx
+
+        implicit = step.implicit if step.implicit is not None else isinstance(step.solver, dfx.AbstractImplicitSolver)
+        return "implicit" if implicit else "adaptive"
+    return method
+
+
 class SweepResult(eqx.Module):
     """Results of :func:`sweep` / :func:`continuation`, one row per value, in the order of `values`.
 
@@ -652,7 +694,9 @@ def sweep(
       compilations for counts spanning a factor R; None: exact counts). See the module docstring.
     - `devices`: None (one device), "all", a count, a list of devices or a 1-D ``Mesh``: every
       chunk is sharded over them along the lanes (see the module docstring, also for several hosts).
-    - `simulate_kwargs`: passed to :func:`~gearjax.solve.simulate` (`n_periods` required;
+    - `simulate_kwargs`: passed to :func:`~gearjax.solve.simulate`, as its option objects
+      (``window=SteadyWindow(...)``, ``step=FixedSteps(...)`` or ``Adaptive(...)``; a `step` sets
+      the method) or as its keywords (`n_periods` required;
       `n_transient`, `saveat` "poincare"/"dense", `n_per_period`, `stability`, `rtol`, ...).
       `period` may be a number or one per value. `steps_per_period` forces one count on every lane.
       `y0` is shared by every lane (default: each lane's own static equilibrium). Not allowed:
@@ -664,6 +708,8 @@ def sweep(
     `values`, values of the wrong shape, or a `where` that does not select floating array leaves.
     """
     mesh = sweep_mesh(devices)
+    simulate_kwargs = dict(simulate_kwargs)
+    method = _expand_options(method, simulate_kwargs)
     kw, v, lanes, periods, n_periods, n_pp = _prepare(model, where, values, method, simulate_kwargs)
     if method == "fast":
         if mesh is not None:
@@ -707,6 +753,8 @@ def continuation(
     """
     if direction not in ("up", "down"):
         raise ValueError(f"`direction` must be 'up' or 'down'; got {direction!r}.")
+    simulate_kwargs = dict(simulate_kwargs)
+    method = _expand_options(method, simulate_kwargs)
     kw, v, lanes, periods, n_periods, n_pp = _prepare(model, where, values, method, simulate_kwargs)
     S = _n_lanes(lanes)
     y0_start = kw.pop("y0", None)

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_dynamics import make_gear_pair
+from test_dynamics import make_gear_pair, make_torsional_stage
 
 import gearjax as gj
 from gearjax.solve import (
@@ -125,3 +125,19 @@ def test_jit_with_option_objects(pair):
     out = f(pair, SteadyWindow(1, n_transient=1), FixedSteps(16))
     ref = simulate(pair, n_periods=1, n_transient=1, method="fixed", steps_per_period=16, y0="zero").mesh_force
     np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(ref))))
+
+
+def test_sweep_takes_the_option_objects():
+    """gearjax.sweep with window=/step= runs the same lanes as with the keywords (bit for bit)."""
+    import gearjax.sweep as sw
+    from gearjax.solve import FixedSteps, SteadyWindow
+
+    model = make_torsional_stage(k_var=0.2, torque_force=2000.0)
+    where = lambda m: m.mesh_frequency  # noqa: E731
+    vals = np.asarray(model.mesh_frequency)[0] * np.array([0.9, 1.1])
+    a = sw.sweep(model, where, vals, window=SteadyWindow(2, n_transient=2), step=FixedSteps(steps_per_period=24),
+                 progress=False)
+    b = sw.sweep(model, where, vals, method="fixed", n_periods=2, n_transient=2, steps_per_period=24, progress=False)
+    np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
+    with pytest.raises(ValueError, match="n_periods"):
+        sw.sweep(model, where, vals, window=SteadyWindow(2), n_periods=3, progress=False)
