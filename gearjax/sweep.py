@@ -117,8 +117,7 @@ def _expand_options(method: str, kw: dict[str, Any]) -> str:
                              "transient_gradient", "period") if k in kw]
         if clash:
             raise ValueError(f"`{clash[0]}` was given together with `window`: set it in the SteadyWindow.")
-        kw.update(n_periods=window.n_periods, saveat="poincare" if window.ts is None and window.saveat == "poincare"
-                  else (window.saveat if window.ts is None else window.ts),
+        kw.update(n_periods=window.n_periods, saveat=window.saveat if window.ts is None else window.ts,
                   n_per_period=window.n_per_period, transient_gradient=window.gradient)
         for name in ("t_steady", "n_transient", "t_transient", "period"):
             if getattr(window, name) is not None:
