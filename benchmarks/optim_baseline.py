@@ -177,7 +177,7 @@ def main(argv=None):
         lines.append(f"| {r['method']} | {len(r['trace'])} | {r['best']:.10f} | " + " | ".join(cells) + " |")
     if multi:
         names = list(multi[0]["runs_to_nm_best_1e-8"])
-        lines += ["", f"Start dependence: {len(multi)} random starts (log-uniform in the bounds, seed {a.seed}); "
+        lines += ["", f"Start dependence: {len(multi)} random starts (log-uniform in the bounds, numpy default_rng({a.seed})); "
                   "per start, runs to within 1e-8 of that start's Nelder–Mead best (– not reached; the objective "
                   "is multimodal and a method may settle in another basin, better or worse):", "",
                   "| start (z_sun, z_carrier) | NM best | " + " | ".join(names) + " |",

@@ -26,21 +26,10 @@ import numpy as np
 import pytest
 
 from gearjax import cli, config
+from toml_fixtures import PAIR_NO_BORE as PAIR
 
 PRESETS = Path(config.__file__).parent / "presets"
 
-PAIR = """
-[pair]
-teeth = [25, 44]
-module_mm = 7.0
-pressure_angle_deg = 20.0
-face_width_mm = 140.0
-profile_shift = [0.3387, 0.1872]
-internal = false
-[material]
-youngs_modulus_Pa = 2.06e11
-poisson = 0.3
-"""
 
 
 def _text(name: str) -> str:

@@ -71,3 +71,12 @@ def study_main(run, doc: str, *, out: str, steps: int, learning_rate: float, arg
     more = extra(ap) if extra else None
     a = ap.parse_args(argv)
     return run(a.out, a.steps, a.learning_rate, **(more(a) if more else {}))
+
+
+def report(out: Path, name: str, doc: dict, history: list[dict], *, title: str, ylabel: str = "objective") -> dict:
+    """The end of a study without before/after bars: the objective-versus-step figure into `doc`,
+    ``NAME_summary.json`` written, `doc` printed as JSON; returns `doc`."""
+    doc["figure"] = str(figure(out, name, history, None, None, title=title, ylabel=ylabel))
+    write(out, f"{name}_summary", doc)
+    print(json.dumps(doc, indent=1, default=str))
+    return doc

@@ -15,13 +15,12 @@ Run: ``python -m optim.studies.clutch_friction --out out/study_c``
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from optim.loop import optimise
 from optim.specs import problem_from_spec
 
-from ._common import figure, study_main, write
+from ._common import report, study_main
 
 BAND = (0.5, 0.7, 0.9)
 PAPER_RANGE = (0.11, 0.17)
@@ -48,12 +47,8 @@ def run(out: Path, steps: int = 10, learning_rate: float = 0.3) -> dict:
                "load, so the amplitude falls monotonically with μ and the optimum sits on the lower bound: a "
                "smaller μ transmits less torque. A load-normalised objective (amplitude per unit ring torque) or "
                "a torque-capacity constraint T_cl ≥ T_required would be needed to give an interior optimum.")}
-    fig = figure(out, "clutch_friction", res.history, None, None, title="two-speed clutch μ: ring vibration",
-                 ylabel="ring amplitude [m]")
-    doc["figure"] = str(fig)
-    write(out, "clutch_friction_summary", doc)
-    print(json.dumps(doc, indent=1, default=str))
-    return doc
+    return report(out, "clutch_friction", doc, res.history, title="two-speed clutch μ: ring vibration",
+                  ylabel="ring amplitude [m]")
 
 
 def main(argv=None):

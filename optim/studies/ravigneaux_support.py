@@ -14,7 +14,6 @@ Run: ``python -m optim.studies.ravigneaux_support --out out/study_d``
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
@@ -23,7 +22,7 @@ from optim.objectives import dynamic_lsc
 from optim.problem import Problem
 from optim.variables import Variable
 
-from ._common import figure, study_main, write
+from ._common import report, study_main
 
 
 def build():
@@ -51,11 +50,7 @@ def run(out: Path, steps: int = 8, learning_rate: float = 0.3) -> dict:
     path = res.save(out / "ravigneaux_support.json", problem)
     doc = {"initial_objective": res.initial_objective, "final_objective": res.objective, "values": res.values,
            "start": start, "evaluations": res.evaluations, "result": str(path)}
-    doc["figure"] = str(figure(out, "ravigneaux_support", res.history, None, None,
-                               title="Ravigneaux suns' support: LSC(s1-a) + LSC(s2-b)"))
-    write(out, "ravigneaux_support_summary", doc)
-    print(json.dumps(doc, indent=1, default=str))
-    return doc
+    return report(out, "ravigneaux_support", doc, res.history, title="Ravigneaux suns' support: LSC(s1-a) + LSC(s2-b)")
 
 
 def main(argv=None):
