@@ -195,8 +195,12 @@ class Problem:
         mode = mode or self.mode()
         if mode not in self._vg:
             if mode == "forward":
+                def value_twice(zz):
+                    val = self.loss(zz)  # one trace of the solver: the value rides along as aux
+                    return val, val
+
                 def vg(z):
-                    g, val = jax.jacfwd(lambda zz: (self.loss(zz), self.loss(zz)), has_aux=True)(z)
+                    g, val = jax.jacfwd(value_twice, has_aux=True)(z)
                     return val, g
             elif mode == "reverse":
                 vg = jax.value_and_grad(self.loss)
@@ -221,13 +225,32 @@ class Problem:
             self._vg["hessian"] = eqx.filter_jit(vgh)
         return self._vg["hessian"]
 
+    def physical_value_and_grad(self, values, mode: str | None = None) -> tuple[float, np.ndarray]:
+        """(objective, ∂objective/∂value) at physical `values`, through one jitted program per mode
+        (compiled once; its value is the plain objective, so finite differences of it check the
+        gradient without a second compilation)."""
+        mode = mode or self.mode()
+        key = ("physical", mode)
+        if key not in self._vg:
+            def value_twice(xx):
+                val = self.value(list(xx))
+                return val, val
+
+            if mode == "forward":
+                def vg(x):
+                    g, val = jax.jacfwd(value_twice, has_aux=True)(x)
+                    return val, g
+            elif mode == "reverse":
+                vg = jax.value_and_grad(lambda xx: self.value(list(xx)))
+            else:
+                raise OptimisationInputError(f"`mode` must be 'forward' or 'reverse', got {mode!r}")
+            self._vg[key] = eqx.filter_jit(vg)
+        val, g = self._vg[key](jnp.asarray(values, dtype=float))
+        return float(val), np.asarray(g)
+
     def physical_gradient(self, values, mode: str | None = None) -> np.ndarray:
         """∂objective/∂value at physical `values` (for checks against finite differences)."""
-        mode = mode or self.mode()
-        x = jnp.asarray(values, dtype=float)
-        f = lambda xx: self.value(list(xx))  # noqa: E731
-        g = jax.jacfwd(f)(x) if mode == "forward" else jax.grad(f)(x)
-        return np.asarray(g)
+        return self.physical_value_and_grad(values, mode)[1]
 
     def resimulate(self, values) -> float:
         """The objective at `values` with plain :func:`gearjax.solve.simulate` calls (no jit of the

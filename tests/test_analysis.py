@@ -25,7 +25,7 @@ from gearjax.analysis import (
 )
 
 
-def test_load_sharing_definition_seed000_eq1():
+def test_load_sharing_definition_sun_wu_yan_zhao_eq1():
     f = jnp.array([[100.0, 100.0, 100.0], [120.0, 90.0, 90.0], [0.0, 150.0, 150.0]])
     ls = load_sharing_from_forces(f)
     np.testing.assert_allclose(np.asarray(ls.per_planet[1]), [1.2, 0.9, 0.9])

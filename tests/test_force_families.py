@@ -443,27 +443,30 @@ def test_grad_wrt_clutch_mu_dynamic_matches_central_difference():
         return r.qdot_end[0] - r.qdot_end[1]
 
     mu0 = 0.10
-    g = float(jax.grad(final_slip)(jnp.asarray(mu0)))
+    vg = jax.jit(jax.value_and_grad(final_slip))  # one compilation; the differences use its value
+    g = float(vg(jnp.asarray(mu0))[1])
     h = 1e-5
-    fd = (float(final_slip(mu0 + h)) - float(final_slip(mu0 - h))) / (2 * h)
+    fd = (float(vg(jnp.asarray(mu0 + h))[0]) - float(vg(jnp.asarray(mu0 - h))[0])) / (2 * h)
     print(f"d slip/d mu_dynamic: grad {g:.8g}, central FD {fd:.8g}, rel {abs(g - fd) / abs(fd):.2e}")
     assert np.isfinite(g) and g < 0
     assert g == pytest.approx(fd, rel=1e-4)
 
 
 def test_grad_wrt_tooth_friction_mu_matches_central_difference():
-    steps = fixed_step_count(_gear_pair((_tooth_friction(0.05),)), n_per_period=16)
+    base = _gear_pair((_tooth_friction(0.05),))
+    steps = fixed_step_count(base, n_per_period=16)
 
     def objective(mu):
-        m = _gear_pair((_tooth_friction(mu),))
+        m = eqx.tree_at(lambda mm: mm.elements[0].law.mu, base, mu)
         r = simulate(m, n_transient=3, n_periods=1, saveat="dense", n_per_period=16, method="fixed",
                      steps_per_period=steps, transient_gradient="full")
         return jnp.mean(r.mesh_force[:, 0]) + 1e3 * jnp.mean(r.qdot[:, 0])
 
     mu0 = 0.05
-    g = float(jax.grad(objective)(jnp.asarray(mu0)))
+    vg = jax.jit(jax.value_and_grad(objective))  # one compilation; the differences use its value
+    g = float(vg(jnp.asarray(mu0))[1])
     h = 1e-4
-    fd = (float(objective(mu0 + h)) - float(objective(mu0 - h))) / (2 * h)
+    fd = (float(vg(jnp.asarray(mu0 + h))[0]) - float(vg(jnp.asarray(mu0 - h))[0])) / (2 * h)
     print(f"d objective/d mu: grad {g:.8g}, central FD {fd:.8g}, rel {abs(g - fd) / abs(fd):.2e}")
     assert np.isfinite(g)
     assert g == pytest.approx(fd, rel=1e-4)

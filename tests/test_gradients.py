@@ -55,11 +55,13 @@ def small_stage(pin_error=20e-6):
 
 
 def _fd(problem, x, i, rel=1e-4):
+    """Central difference of the objective; the values come from the same compiled program as the
+    gradient (its primal output), so the check costs no second compilation."""
     h = rel * x[i]
     xp, xm = list(x), list(x)
     xp[i] += h
     xm[i] -= h
-    return (float(problem.value(xp)) - float(problem.value(xm))) / (2 * h)
+    return (problem.physical_value_and_grad(xp)[0] - problem.physical_value_and_grad(xm)[0]) / (2 * h)
 
 
 def _supported(m):

@@ -1,4 +1,4 @@
-"""Stiffness forms: rectangular-wave series (seed 003 eqs 1–4), harmonic (seed 000 eqs 7–8), fits."""
+"""Stiffness forms: rectangular-wave series (two-speed transmission paper, eqs 1–4), harmonic (Sun, Wu, Yan & Zhao eqs 7–8), fits."""
 
 import jax
 import jax.numpy as jnp
@@ -30,11 +30,11 @@ def test_rectangular_series_converges_to_wave():
     assert 2.0 < ratio < 8.0, f"L2 error should fall ~sqrt(R): ratio {ratio}"
 
 
-def test_rectangular_mean_and_harmonics_match_seed003():
+def test_rectangular_mean_and_harmonics_match_two_speed_paper_eqs_2_3():
     eps, k_tp = 1.5564, 2.2356e8
     wave = RectangularWaveStiffness.from_pair_stiffness(k_tp, eps)
     k0, a, b = wave.fourier(5)
-    # seed 003 eq 2: mean / k_tp = ε
+    # two-speed paper eq 2: mean / k_tp = ε
     np.testing.assert_allclose(k0, k_tp * eps, rtol=1e-12)
     r = np.arange(1, 6)
     amp = k_tp * np.sqrt(2 - 2 * np.cos(2 * np.pi * r * (eps - 1))) / (np.pi * r)  # eq 3

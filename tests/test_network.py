@@ -105,7 +105,7 @@ def test_torsional_planet_carrier_term():
             exp[d["r"]["u"]], exp[d[f"p{n}"]["u"]] = 1.0, -1.0
         exp[d["c"]["u"]] = -math.cos(ALPHA)
         np.testing.assert_allclose(row, exp, atol=1e-14)
-    # carried planet mass adds m_p R² / r_c² = m_p to the carrier's u-mass (seed 001 eq. 1)
+    # carried planet mass adds m_p R² / r_c² = m_p to the carrier's u-mass (Peng & Wu 2014, AGMA 14FTM20, eq 1)
     assert float(model.mass[d["c"]["u"], d["c"]["u"]]) == pytest.approx(2e-2 / (0.05**2) + 3 * 0.3)
 
 
@@ -175,7 +175,7 @@ def test_two_stage_static_torque_balance():
 
 
 def _double_planet_network(N=3, fixed_ring=True, k_out=1e5, torque=50.0):
-    """Sun → p1 → p2 → ring (seed 003 tooth numbers), torsional, ring held."""
+    """Sun → p1 → p2 → ring (the two-speed transmission's tooth numbers), torsional, ring held."""
     zs, z1, z2, zr, m = 54, 21, 19, 108, 2e-3
     R1, R2, a12 = 0.5 * m * (zs + z1), 0.5 * m * (zr - z2), 0.5 * m * (z1 + z2)
     delta = math.acos((R1**2 + R2**2 - a12**2) / (2 * R1 * R2))

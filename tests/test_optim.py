@@ -35,10 +35,10 @@ def test_bounds_round_trip_and_errors():
 
 
 def test_objective_gradient_matches_central_difference(problem):
-    f = lambda lk: problem({"k_sun": 10.0**lk})  # noqa: E731
-    g = float(jax.grad(f)(8.5))
+    vg = jax.jit(jax.value_and_grad(lambda lk: problem({"k_sun": 10.0**lk})))  # one compilation
+    g = float(vg(8.5)[1])
     h = 1e-4
-    fd = (float(f(8.5 + h)) - float(f(8.5 - h))) / (2 * h)
+    fd = (float(vg(8.5 + h)[0]) - float(vg(8.5 - h)[0])) / (2 * h)
     assert g > 0  # stiffer sun support → worse sharing
     np.testing.assert_allclose(g, fd, rtol=1e-4)
 

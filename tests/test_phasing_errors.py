@@ -1,4 +1,4 @@
-"""Mesh phasing (Parker & Lin 2004) and manufacturing errors → transmission errors (seed 001)."""
+"""Mesh phasing (Parker & Lin 2004) and manufacturing errors → transmission errors."""
 
 import math
 

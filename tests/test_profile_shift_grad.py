@@ -113,12 +113,18 @@ def dynamic(design):
         ls = analysis.load_sharing(m, r.mesh_force, definition="instantaneous").smooth_mean
         return rms + ls, r.periodicity_error
 
+    def value_and_grad(x):
+        """Forward mode (two variables); the central differences reuse its primal output, the plain
+        objective, so the solver's derivative program is the only one compiled."""
+        grad, out = jax.jacfwd(lambda xx: (lambda o: (o[0], o))(objective(xx)), has_aux=True)(x)
+        return out, grad
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         x0 = jnp.asarray(X0)
-        (val, perr), grad = jax.value_and_grad(objective, has_aux=True)(x0)
+        (val, perr), grad = value_and_grad(x0)
         h = 1e-4
-        fd = [(float(objective(x0 + h * e)[0]) - float(objective(x0 - h * e)[0])) / (2 * h)
+        fd = [(float(value_and_grad(x0 + h * e)[0][0]) - float(value_and_grad(x0 - h * e)[0][0])) / (2 * h)
               for e in np.eye(2)]
     return m0, float(val), float(perr), np.asarray(grad), np.asarray(fd)
 

@@ -290,8 +290,9 @@ def test_forward_and_reverse_gradients_agree():
         return jnp.mean(r.mesh_force**2)
 
     k0 = jnp.asarray(float(base.mesh_k_mean[0]))
-    g_rev = jax.grad(obj)(k0, "recursive")
-    g_fwd = jax.jacfwd(obj)(k0, "forward")
+    # each derivative jitted whole: one compilation each instead of many eager pieces
+    g_rev = jax.jit(jax.grad(obj), static_argnums=1)(k0, "recursive")
+    g_fwd = jax.jit(jax.jacfwd(obj), static_argnums=1)(k0, "forward")
     assert np.isfinite(float(g_rev))
     assert float(g_fwd) == pytest.approx(float(g_rev), rel=1e-6)
 

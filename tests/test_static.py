@@ -128,7 +128,8 @@ def test_static_gradient_matches_finite_difference():
         return load_sharing(m, res.mesh_force).smooth_mean
 
     k0 = 2e8
-    g = float(jax.grad(f)(jnp.asarray(k0)))
+    vg = jax.jit(jax.value_and_grad(f))  # one compilation; the differences use its value
+    g = float(vg(jnp.asarray(k0))[1])
     h = 1e-3 * k0
-    fd = (float(f(jnp.asarray(k0 + h))) - float(f(jnp.asarray(k0 - h)))) / (2 * h)
+    fd = (float(vg(jnp.asarray(k0 + h))[0]) - float(vg(jnp.asarray(k0 - h))[0])) / (2 * h)
     assert g == pytest.approx(fd, rel=1e-5)
