@@ -315,7 +315,13 @@ def mesh_stiffness(pair: GearPair, theta, material: Material, *, max_pairs: int 
     _check_max_pairs(pair, max_pairs)
     _maybe_check(pair.gear1, "gear1")
     _maybe_check(pair.gear2, "gear2")
-    theta = jnp.asarray(theta, dtype=float)
+    return _mesh_stiffness_core(pair, jnp.asarray(theta, dtype=float), material, int(max_pairs), int(n_nodes),
+                                bool(return_pairs), bool(foundation))
+
+
+@partial(jax.jit, static_argnums=(3, 4, 5, 6))
+def _mesh_stiffness_core(pair, theta, material, max_pairs, n_nodes, return_pairs, foundation):
+    # one compiled program per (tooth numbers, θ shape, options) instead of hundreds of eager ops
     period = 2.0 * jnp.pi / pair.gear1.teeth
     u = pair.gear1.base_radius * jnp.mod(theta, period)
     j = jnp.arange(max_pairs, dtype=float)
@@ -335,6 +341,7 @@ def mesh_stiffness_curve(pair: GearPair, material: Material, n_samples: int = 25
     return theta, mesh_stiffness(pair, theta, material, **kw)
 
 
+@partial(jax.jit, static_argnames=("n_path_nodes", "n_nodes", "foundation"))
 def mean_mesh_stiffness(pair: GearPair, material: Material, *, n_path_nodes: int = N_PATH_NODES,
                         n_nodes: int = N_NODES, foundation: bool = True):
     """Exact period mean of k(θ): (1/p_b) ∫_{s_A}^{s_E} k_pair(s) ds (Gauss–Legendre over the path).

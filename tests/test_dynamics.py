@@ -234,7 +234,7 @@ def make_floating_sun_stage(*, k_sb=0.0, pinhole=0.0, k_var=0.0, zeta=0.05, torq
 # ------------------------------------------------------------------------------------------
 
 
-def test_deadzone_matches_seed_002_eq8():
+def test_deadzone_matches_micro_planetary_paper_eq8():
     b = 2.0e-5
     d = jnp.array([-3e-5, -2e-5, -1e-5, 0.0, 1e-5, 2e-5, 3e-5])
     expect = np.array([-1e-5, 0, 0, 0, 0, 0, 1e-5])

@@ -13,16 +13,16 @@ from gearjax.geometry import (Gear, GearPair, check_gear, check_pair, check_plan
 
 A20 = math.radians(20.0)
 
-# seed S1 Table 1: (z_s, z_p, z_r, m, (b_s, b_p, b_r), (x_s, x_p, x_r))
-S1 = {
+# Sun, Wu, Yan & Zhao Table 1 (the three-stage sugar-mill reducer): (z_s, z_p, z_r, m, (b_s, b_p, b_r), (x_s, x_p, x_r))
+SUGAR_MILL = {
     "I": (25, 44, 113, 7e-3, (0.145, 0.140, 0.140), (0.3387, 0.1872, 0.6820)),
     "II": (18, 39, 96, 14e-3, (0.200, 0.210, 0.210), (0.3813, 0.0701, 0.5291)),
     "III": (26, 28, 82, 20e-3, (0.390, 0.400, 0.400), (0.2641, 0.2688, 0.8017)),
 }
 
 
-def s1_stage(key):
-    zs, zp, zr, m, b, x = S1[key]
+def sugar_mill_stage(key):
+    zs, zp, zr, m, b, x = SUGAR_MILL[key]
     sun = Gear(zs, m, A20, x[0], b[0])
     pl = Gear(zp, m, A20, x[1], b[1])
     ring = Gear(zr, m, A20, x[2], b[2], internal=True)
@@ -101,8 +101,8 @@ def test_internal_pair_formulas():
 
 
 @pytest.mark.parametrize("key", ["I", "II", "III"])
-def test_seed_s1_stages(key):
-    zs, zp, zr, sp, rp = s1_stage(key)
+def test_sugar_mill_reducer_stages(key):
+    zs, zp, zr, sp, rp = sugar_mill_stage(key)
     check_pair(sp, name="sun_planet")
     check_pair(rp, name="ring_planet")
     a_sp, a_rp = float(sp.centre_distance), float(rp.centre_distance)
@@ -112,16 +112,16 @@ def test_seed_s1_stages(key):
     assert info["planet_tip_diameter"] < info["planet_spacing"]
     assert float(sp.contact_ratio) > 1.2 and float(rp.contact_ratio) > 1.2
     # the face width of the mesh is the overlap
-    assert float(sp.face_width) == min(S1[key][4][0], S1[key][4][1])
-    # every sun and planet of S1 has its root circle inside the base circle (straight-flank case)
+    assert float(sp.face_width) == min(SUGAR_MILL[key][4][0], SUGAR_MILL[key][4][1])
+    # every sun and planet of that reducer has its root circle inside the base circle (straight-flank case)
     assert float(sp.gear1.root_radius) < float(sp.gear1.base_radius)
 
 
-def test_seed_s1_centre_distances_round():
-    # the seed's shifts give the round operating centre distances 245 / 405 / 550 mm for sun-planet
+def test_sugar_mill_centre_distances_round():
+    # the paper's shifts give the round operating centre distances 245 / 405 / 550 mm for sun-planet
     expect = {"I": 0.245, "II": 0.405, "III": 0.550}
     for key, a in expect.items():
-        _, _, _, sp, rp = s1_stage(key)
+        _, _, _, sp, rp = sugar_mill_stage(key)
         assert abs(float(sp.centre_distance) - a) < 1e-5  # x given to 4 decimals
         assert abs(float(rp.centre_distance) - a) / a < 1e-3
 
@@ -197,7 +197,7 @@ def test_internal_trochoid_limit_matches_handbook():
 
 
 def test_bad_planetary_stages():
-    zs, zp, zr, sp, rp = s1_stage("I")
+    zs, zp, zr, sp, rp = sugar_mill_stage("I")
     with pytest.raises(ValueError, match="assembly condition"):
         check_planetary_stage(zs, zp, zr, 4, sp, rp)  # (25+113)/4 not integer
     with pytest.raises(ValueError, match="neighbour condition"):

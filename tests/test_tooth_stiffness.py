@@ -25,7 +25,7 @@ def std_pair(x1=0.0, x2=0.0, m=3e-3, b=0.02):
     return GearPair(Gear(30, m, A20, x1, b), Gear(45, m, A20, x2, b))
 
 
-def s1_stage1():
+def sugar_mill_stage1():
     sun = Gear(25, 7e-3, A20, 0.3387, 0.145)
     pl = Gear(44, 7e-3, A20, 0.1872, 0.140)
     ring = Gear(113, 7e-3, A20, 0.6820, 0.140, internal=True)
@@ -91,7 +91,7 @@ def test_contact_ratio_above_two():
 
 
 def test_gauss_legendre_convergence():
-    sp, rp = s1_stage1()
+    sp, rp = sugar_mill_stage1()
     for p in (std_pair(), sp, rp):
         a = float(mean_mesh_stiffness(p, STEEL, n_nodes=24))
         b = float(mean_mesh_stiffness(p, STEEL, n_nodes=48))
@@ -123,7 +123,7 @@ def test_involute_integral_equals_tian_closed_form():
 
 
 def test_straight_flank_below_base_circle_adds_compliance():
-    sp, _ = s1_stage1()
+    sp, _ = sugar_mill_stage1()
     sun = sp.gear1
     assert float(sun.root_radius) < float(sun.base_radius)
     r = float(sun.reference_radius)
@@ -160,7 +160,7 @@ def test_load_angle_matches_vector_geometry(internal):
 
 
 def test_gradients_wrt_profile_shift_match_fd():
-    sp, rp = s1_stage1()
+    sp, rp = sugar_mill_stage1()
 
     def f(x1, x2, internal):
         if internal:
@@ -214,10 +214,10 @@ def test_vmap_over_designs_equals_loop():
 
     # batched Gear pytree through mesh_stiffness_curve
     batch = jax.vmap(lambda x: std_pair(x, 0.0))(xs)
-    ks = jax.vmap(lambda p: mesh_stiffness_curve(p, STEEL, n_samples=32)[1])(batch)
+    curve = jax.jit(lambda p: mesh_stiffness_curve(p, STEEL, n_samples=32)[1])
+    ks = jax.jit(jax.vmap(curve))(batch)
     assert ks.shape == (4, 32)
-    assert np.allclose(np.asarray(ks[2]), np.asarray(mesh_stiffness_curve(std_pair(0.2), STEEL, 32)[1]),
-                       rtol=1e-12)
+    assert np.allclose(np.asarray(ks[2]), np.asarray(curve(std_pair(0.2))), rtol=1e-12)
 
 
 def test_hertz_and_scaling_laws():
@@ -240,8 +240,8 @@ def test_hertz_and_scaling_laws():
     assert np.all(np.asarray(sp["total"]) < np.min(np.stack(comps), axis=0))
 
 
-def test_seed_s1_stage1_magnitudes_and_internal_mesh():
-    sp, rp = s1_stage1()
+def test_sugar_mill_stage1_magnitudes_and_internal_mesh():
+    sp, rp = sugar_mill_stage1()
     st_sp = mesh_stiffness_stats(sp, STEEL, n_samples=128)
     st_rp = mesh_stiffness_stats(rp, STEEL, n_samples=128)
     for st in (st_sp, st_rp):
