@@ -238,14 +238,32 @@ def load_sharing_from_forces(
     f = jnp.atleast_2d(jnp.asarray(forces, dtype=float))
     if smooth_abs is not None:
         f = jnp.sqrt(f**2 + jnp.asarray(smooth_abs) ** 2)
-    n_t, n = f.shape[-2], f.shape[-1]
     tt = temperature if time_temperature is None else time_temperature
+
+    def as_array(v):
+        return None if v is None else jnp.asarray(v, dtype=float)
+
+    out = _load_sharing_core(f, definition, as_array(ideal_force), as_array(temperature), as_array(tt),
+                             as_array(clip_scale), tuple(meshes))
+    ref_h = out.reference_force
+    if is_concrete(ref_h) and bool(np.any(~(np.asarray(ref_h) > 0))):
+        warnings.warn(
+            f"load sharing ({definition!r}): reference force ≤ 0 (all planet meshes of the group "
+            f"unloaded on the drive flank) at {int(np.sum(~(np.asarray(ref_h) > 0)))} of {ref_h.shape[0]} samples; "
+            "the coefficient is NaN there (reversed torque? pass −forces)", RuntimeWarning, stacklevel=2)
+    return out
+
+
+@eqx.filter_jit
+def _load_sharing_core(f, definition: str, ideal_force, temperature, tt, clip_scale, meshes) -> LoadSharing:
+    # one compiled program per (shape, definition): eager, this was some fifty op compilations
+    n_t, n = f.shape[-2], f.shape[-1]
 
     # clipping: hard for the reported values, soft (softplus, scale s) for the smooth ones
     if clip_scale is None:
         s = CLIP_WIDTH * jnp.sqrt(jnp.mean(f**2))
     else:
-        s = jnp.asarray(clip_scale, dtype=float)
+        s = clip_scale
     s_safe = jnp.where(s > 0, s, 1.0)
     fh = jnp.maximum(f, 0.0)
     fs = jnp.where(s > 0, s_safe * jax.nn.softplus(f / s_safe), fh)
@@ -259,7 +277,7 @@ def load_sharing_from_forces(
         if ideal_force is None:
             ref = jnp.mean(jnp.sum(f, axis=-1)) / n  # window mean of the total, signed
         else:
-            ref = jnp.asarray(ideal_force, dtype=float)  # scalar or (T,)
+            ref = ideal_force  # scalar or (T,)
         ref_h = jnp.broadcast_to(ref, (n_t,))
         kn = _safe_ratio(fh, ref_h[:, None])
         kns = _safe_ratio(fs, ref_h[:, None])
@@ -277,11 +295,6 @@ def load_sharing_from_forces(
     curve = jnp.max(kn, axis=-1)
     sc = smooth_max(kns, temperature, axis=-1)
     smooth_peak = sc[0] if definition == "peak" else smooth_max(sc, tt, axis=-1)
-    if is_concrete(ref_h) and bool(np.any(~(np.asarray(ref_h) > 0))):
-        warnings.warn(
-            f"load sharing ({definition!r}): reference force ≤ 0 (all planet meshes of the group "
-            f"unloaded on the drive flank) at {int(np.sum(~(np.asarray(ref_h) > 0)))} of {n_t} samples; "
-            "the coefficient is NaN there (reversed torque? pass −forces)", RuntimeWarning, stacklevel=2)
     return LoadSharing(
         per_planet=kn,
         per_planet_mean=jnp.mean(kn, axis=0),

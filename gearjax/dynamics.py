@@ -334,6 +334,13 @@ def make_system(
     `scaled=False` gives unit scales (physical variables, time in s). `omega_ref` [rad/s] and
     `length_scale` [m] override the automatic choices; `scales` overrides everything.
     """
+    return _make_system(model, scaled, omega_ref, length_scale, scales)
+
+
+@eqx.filter_jit
+def _make_system(model, scaled, omega_ref, length_scale, scales):
+    # one compiled program per model structure (eager, the scales' eigenvalues and the scaled
+    # families cost some hundred small op compilations on a first call)
     if scales is None:
         scales = compute_scales(model, omega_ref=omega_ref, length_scale=length_scale) if scaled \
             else unit_scales(model)

@@ -341,7 +341,6 @@ def mesh_stiffness_curve(pair: GearPair, material: Material, n_samples: int = 25
     return theta, mesh_stiffness(pair, theta, material, **kw)
 
 
-@partial(jax.jit, static_argnames=("n_path_nodes", "n_nodes", "foundation"))
 def mean_mesh_stiffness(pair: GearPair, material: Material, *, n_path_nodes: int = N_PATH_NODES,
                         n_nodes: int = N_NODES, foundation: bool = True):
     """Exact period mean of k(θ): (1/p_b) ∫_{s_A}^{s_E} k_pair(s) ds (Gauss–Legendre over the path).

@@ -1140,18 +1140,26 @@ def _default_max_steps(model, T, t_s, t_end, rtol) -> int:
     return int(min(2**22, 2 ** math.ceil(math.log2(est))))
 
 
+@eqx.filter_jit
+def _physical_outputs(model, scales, taus, ys, y_end):
+    """Saved scaled states → physical times, (q, q̇), mesh deflections and forces, and the end
+    state, in one compiled program (eager, some tens of small op compilations per model)."""
+    ts = taus / scales.omega_ref
+    q, qd = from_scaled_state(scales, ys)
+    q_end, qd_end = from_scaled_state(scales, y_end)
+    return ts, q, qd, mesh_deflections(model, ts, q), mesh_forces(model, ts, q, qd), q_end, qd_end
+
+
 def _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, periodicity, *, dt, period,
               steps_per_period, n_periods, n_per_period) -> SimulationResult:
     w = system.scales.omega_ref
-    ts = taus / w
-    q, qd = from_scaled_state(system.scales, ys)
-    q_end, qd_end = from_scaled_state(system.scales, y_end)
+    ts, q, qd, defl, force, q_end, qd_end = _physical_outputs(model, system.scales, taus, ys, y_end)
     return SimulationResult(
         ts=ts,
         q=q,
         qdot=qd,
-        mesh_deflection=mesh_deflections(model, ts, q),
-        mesh_force=mesh_forces(model, ts, q, qd),
+        mesh_deflection=defl,
+        mesh_force=force,
         t_end=tau_end / w,
         q_end=q_end,
         qdot_end=qd_end,

@@ -160,10 +160,7 @@ def static_equilibrium(
     if is_concrete(model):
         nmat = np.asarray(rigid_body_modes(model))
         if nmat.shape[1]:
-            # constant loads plus the families' static forces at rest (e.g. a slipping clutch's
-            # friction torque): what the rigid-body modes must see balanced
-            zero, ctx = jnp.zeros(model.n_dofs), {}
-            f0n = np.asarray(sum(fam.static_force(ts[0], zero, ctx) for fam in model.families[1:]))
+            f0n = np.asarray(_rest_load(model, ts[0]))
             # measure the load on each mode relative to the load size along a unit-norm mode
             unbalanced = np.abs(nmat.T @ f0n)
             if np.any(unbalanced > 1e-8 * max(np.linalg.norm(f0n), 1e-300)):
@@ -189,6 +186,15 @@ def static_equilibrium(
                 "`max_iter` or a looser `tol`."
             )
     return out
+
+
+@eqx.filter_jit
+def _rest_load(model, t0):
+    """The load at rest, in one compiled program: the constant loads plus the families' static
+    forces at zero deflection (e.g. a slipping clutch's friction torque), what the rigid-body modes
+    must see balanced."""
+    zero, ctx = jnp.zeros(model.n_dofs), {}
+    return sum(fam.static_force(t0, zero, ctx) for fam in model.families[1:])
 
 
 @eqx.filter_jit
