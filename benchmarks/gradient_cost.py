@@ -1,5 +1,5 @@
 """Cost of an exact gradient of a steady-state objective relative to the forward run, in one
-process (the issue-8 acceptance: ≤ 2.5× for one variable, ≤ 4× for ten).
+process (the targets: ≤ 2.5× for one variable, ≤ 4× for ten).
 
 Model: the small lumped three-planet stage of ``tests/test_gradients.py`` on radial bearings
 (sun, ring, carrier), fixed-step RK4, ``--transient`` periods then a 2-period dense window;

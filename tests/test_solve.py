@@ -298,7 +298,7 @@ def test_forward_and_reverse_gradients_agree():
 
 
 def test_fixed_step_stability_beyond_accuracy_warns_and_beyond_rk4_limit_is_refused():
-    """Issue 9: ρ·h = 10 gave a 12 % wrong result silently. Above 1 warns, above 2√2 (RK4's
+    """A fixed step at ρ·h = 10 once gave a 12 % wrong result silently. Above 1 warns, above 2√2 (RK4's
     stability boundary on the imaginary axis) is refused, naming the parameter and its range."""
     model = make_gear_pair(zeta=0.05)
     with pytest.raises(ValueError, match=r"`stability`.*\(0, 2\.828\]"):
