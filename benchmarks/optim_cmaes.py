@@ -1,0 +1,152 @@
+"""CMA-ES as the gradient-free baseline on study (a), next to Nelder–Mead (benchmarks/optim_baseline.py).
+
+Study (a): sun and carrier radial support stiffness of the sugar-mill reducer's stage I minimising
+the smooth dynamic load-sharing coefficient (:mod:`optim.studies.support_stiffness`), on the same
+unconstrained variables and from the same start as the other methods.
+
+- CMA-ES (Hansen & Ostermeier 2001; Hansen 2016, "The CMA Evolution Strategy: A Tutorial";
+  the `cma` package, a bench-only extra) with its default population (4 + ⌊3 ln n⌋ = 6 for n = 2),
+  initial step `--sigma0` in the unconstrained variables, stopped at ``tolx`` 1e-9 / ``tolfun``
+  1e-12; stochastic, so it is run for `--repeats` random-generator values and reported per run.
+- trust-region Newton (scipy ``trust-krylov``) on the exact gradient and Hessian through the solver
+  (:meth:`optim.problem.Problem.value_grad_hessian`), the best method of optim_baseline.py.
+
+- multi-start trust-krylov: the study's start, then the random starts of optim_baseline.py
+  (log-uniform in the bounds, numpy ``default_rng(0)``), each run to its own convergence, one after
+  the other; its runs are counted cumulatively over the starts (a global search with local
+  gradient methods).
+
+Counted: solver runs (one per objective evaluation for CMA-ES; one per new point, with gradient and
+Hessian, for trust-krylov). Reported per CMA-ES run: its best, the runs it needed to come within δ
+of that best, and the runs trust-krylov needs from the study's start for the same (if it gets there:
+the objective is multimodal, and CMA-ES may find another basin), and the cumulative runs of the
+multi-start trust-krylov.
+
+Run: ``python benchmarks/optim_cmaes.py``; writes ``benchmarks/optim_cmaes.json`` and appends a
+section to ``benchmarks/RESULTS_optim.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+DELTAS = (1e-4, 1e-6, 1e-8)
+
+
+def reach(trace, level):
+    """1-based index of the first run whose best-so-far objective is ≤ level (None if never)."""
+    acc = np.minimum.accumulate(np.asarray(trace))
+    return int(np.argmax(acc <= level)) + 1 if np.any(acc <= level) else None
+
+
+def cmaes_trace(loss, z0, sigma0: float, rng_value: int, max_evals: int):
+    import cma
+
+    trace = []
+    es = cma.CMAEvolutionStrategy(list(z0), sigma0, {"seed": rng_value, "tolx": 1e-9, "tolfun": 1e-12,
+                                                     "maxfevals": max_evals, "verbose": -9})
+    while not es.stop():
+        zs = es.ask()
+        fs = [float(loss(jnp.asarray(z))) for z in zs]
+        trace += fs
+        es.tell(zs, fs)
+    return trace, dict(es.stop())
+
+
+def trust_krylov_trace(vgh, z0):
+    from scipy.optimize import minimize
+
+    trace, cache = [], {}
+
+    def get(z):
+        key = tuple(np.asarray(z))
+        if key not in cache:
+            v, g, h = vgh(jnp.asarray(z))
+            cache[key] = (float(v), np.asarray(g), np.asarray(h))
+            trace.append(float(v))
+        return cache[key]
+
+    minimize(lambda z: get(z)[0], z0, jac=lambda z: get(z)[1], hess=lambda z: get(z)[2], method="trust-krylov",
+             options={"maxiter": 60, "gtol": 1e-12})
+    return trace
+
+
+def main(argv=None):
+    from optim.specs import problem_from_spec
+    from optim.studies.support_stiffness import spec
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sigma0", type=float, default=1.0, help="CMA-ES initial step in the unconstrained variables")
+    ap.add_argument("--repeats", type=int, default=5, help="CMA-ES runs (random-generator values 1..N)")
+    ap.add_argument("--max-evals", type=int, default=2000)
+    ap.add_argument("--starts", type=int, default=8, help="random starts of the multi-start trust-krylov")
+    a = ap.parse_args(argv)
+
+    problem = problem_from_spec(spec())
+    z0 = np.asarray(problem.start())
+    loss = jax.jit(problem.loss)
+    vgh = problem.value_grad_hessian()
+    tk = trust_krylov_trace(vgh, z0)
+    rng = np.random.default_rng(0)  # the random starts of optim_baseline.py
+    multi = list(tk)
+    for _ in range(a.starts):
+        phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
+        multi += trust_krylov_trace(vgh, np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)]))
+    runs = []
+    for r in range(1, a.repeats + 1):
+        tr, why = cmaes_trace(loss, z0, a.sigma0, r, a.max_evals)
+        best = min(tr)
+        cm = {str(d): reach(tr, best + d) for d in DELTAS}
+        tkr = {str(d): reach(tk, best + d) for d in DELTAS}
+        msr = {str(d): reach(multi, best + d) for d in DELTAS}
+        runs.append({"rng": r, "evaluations": len(tr), "best": best, "stop": {k: str(v) for k, v in why.items()},
+                     "cmaes_runs_to_within": cm, "trust_krylov_runs_to_within": tkr,
+                     "multistart_trust_krylov_runs_to_within": msr})
+        print(f"CMA-ES run {r}: {len(tr)} evaluations, best {best:.10f}, within δ: {cm}; trust-krylov: {tkr}",
+              flush=True)
+
+    doc = {"machine": platform.machine(), "jax": jax.__version__, "sigma0": a.sigma0, "trust_krylov_trace": tk,
+           "trust_krylov_best": min(tk), "multistart_trace": multi, "multistart_best": min(multi), "cmaes": runs}
+    (ROOT / "benchmarks" / "optim_cmaes.json").write_text(json.dumps(doc, indent=1))
+
+    def cell(n_cma, n_tk):
+        if n_cma is None:
+            return "–"
+        if n_tk is None:
+            return f"{n_cma} / not reached"
+        return f"{n_cma} / {n_tk} ({n_cma / n_tk:.1f}×)"
+
+    lines = ["", "## CMA-ES as the gradient-free baseline on study (a) (`python benchmarks/optim_cmaes.py`, CPU)", "",
+             f"CMA-ES (`cma` package, default population 6, σ0 = {a.sigma0:g} in the unconstrained variables, "
+             f"tolx 1e-9) from the study's start, {a.repeats} runs with random-generator values 1…{a.repeats}; "
+             f"trust-region Newton on the exact Hessian from the same start (its best {min(tk):.10f} in "
+             f"{len(tk)} runs) and, from that start and then {a.starts} random starts one after the other, "
+             f"multi-start trust-krylov (best {min(multi):.10f} in {len(multi)} runs). Cells: solver runs "
+             "CMA-ES / the gradient method need to come within δ of that CMA-ES run's best (ratio CMA-ES / "
+             "gradient method; 'not reached': it ends in another basin):", "",
+             "| CMA-ES run | evaluations | best objective | gradient method | "
+             + " | ".join(f"δ = {d:g}" for d in DELTAS) + " |",
+             "|---|---|---|---|" + "---|" * len(DELTAS)]
+    for r in runs:
+        for label, key in (("trust-krylov, study start", "trust_krylov_runs_to_within"),
+                           ("multi-start trust-krylov", "multistart_trust_krylov_runs_to_within")):
+            cells = [cell(r["cmaes_runs_to_within"][str(d)], r[key][str(d)]) for d in DELTAS]
+            lines.append(f"| {r['rng']} | {r['evaluations']} | {r['best']:.10f} | {label} | " + " | ".join(cells) + " |")
+    with open(ROOT / "benchmarks" / "RESULTS_optim.md", "a") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
