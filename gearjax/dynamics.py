@@ -334,7 +334,10 @@ def make_system(
     `scaled=False` gives unit scales (physical variables, time in s). `omega_ref` [rad/s] and
     `length_scale` [m] override the automatic choices; `scales` overrides everything.
     """
-    return _make_system(model, scaled, omega_ref, length_scale, scales)
+    def as_array(v):  # a Python float would be a static argument: one compilation per value
+        return None if v is None else jnp.asarray(v, dtype=float)
+
+    return _make_system(model, bool(scaled), as_array(omega_ref), as_array(length_scale), scales)
 
 
 @eqx.filter_jit
