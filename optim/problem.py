@@ -91,6 +91,24 @@ class PinErrors:
         return dataclasses.asdict(self)
 
 
+def _value_and_derivative(f: Callable, mode: str) -> Callable:
+    """x → (f(x), ∂f/∂x) by forward mode (``jacfwd``, the value riding along as aux: one trace of
+    the solver) or reverse mode (``value_and_grad``)."""
+    if mode == "forward":
+        def value_twice(x):
+            val = f(x)
+            return val, val
+
+        def vg(x):
+            g, val = jax.jacfwd(value_twice, has_aux=True)(x)
+            return val, g
+
+        return vg
+    if mode == "reverse":
+        return jax.value_and_grad(f)
+    raise OptimisationInputError(f"`mode` must be 'forward' or 'reverse', got {mode!r}")
+
+
 class Problem:
     """A design problem (module docstring).
 
@@ -194,19 +212,7 @@ class Problem:
         :data:`FORWARD_MODE_MAX` variables, reverse mode (``grad``) otherwise, unless `mode`."""
         mode = mode or self.mode()
         if mode not in self._vg:
-            if mode == "forward":
-                def value_twice(zz):
-                    val = self.loss(zz)  # one trace of the solver: the value rides along as aux
-                    return val, val
-
-                def vg(z):
-                    g, val = jax.jacfwd(value_twice, has_aux=True)(z)
-                    return val, g
-            elif mode == "reverse":
-                vg = jax.value_and_grad(self.loss)
-            else:
-                raise OptimisationInputError(f"`mode` must be 'forward' or 'reverse', got {mode!r}")
-            self._vg[mode] = eqx.filter_jit(vg)
+            self._vg[mode] = eqx.filter_jit(_value_and_derivative(self.loss, mode))
         return self._vg[mode]
 
     def value_grad_hessian(self):
@@ -232,19 +238,7 @@ class Problem:
         mode = mode or self.mode()
         key = ("physical", mode)
         if key not in self._vg:
-            def value_twice(xx):
-                val = self.value(list(xx))
-                return val, val
-
-            if mode == "forward":
-                def vg(x):
-                    g, val = jax.jacfwd(value_twice, has_aux=True)(x)
-                    return val, g
-            elif mode == "reverse":
-                vg = jax.value_and_grad(lambda xx: self.value(list(xx)))
-            else:
-                raise OptimisationInputError(f"`mode` must be 'forward' or 'reverse', got {mode!r}")
-            self._vg[key] = eqx.filter_jit(vg)
+            self._vg[key] = eqx.filter_jit(_value_and_derivative(lambda xx: self.value(list(xx)), mode))
         val, g = self._vg[key](jnp.asarray(values, dtype=float))
         return float(val), np.asarray(g)
 
