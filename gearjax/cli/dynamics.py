@@ -400,8 +400,11 @@ def cmd_modes(args) -> int:
         return 0
 
     overrides = {"gyroscopic": True} if getattr(args, "gyroscopic", False) else {}
-    _, src, model, info = _build(args, source, **overrides)
-    rep = modes_report(model, info)
+    with Progress("modes", total=2, quiet=args.quiet) as prog:  # building the stiffness takes seconds
+        _, src, model, info = _build(args, source, **overrides)
+        prog.update(note=f"model built ({model.n_dofs} dofs); solving the eigenproblem")
+        rep = modes_report(model, info)
+        prog.update(note="modes done")
     rep["source"] = src
     if not rep["stable"]:  # one line on stderr (gearjax.cli prints warnings), also in --json
         warnings.warn(f"{rep['instability']} (carrier speed {rep['carrier_speed_rad_s']:.6g} rad/s)", stacklevel=1)
