@@ -152,3 +152,23 @@ def test_dynamic_gradient_matches_central_differences(dynamic):
     assert perr < 1e-4  # period-1 regime: below solve's warning threshold for the periodic sensitivity
     np.testing.assert_allclose(grad, fd, rtol=1e-4)
     assert np.min(np.abs(fd)) > 1e-2  # the shifts matter: not a trivially zero gradient
+
+
+def test_study_defaults_give_a_period_one_window(design):
+    """The profile-shift study's default transient ends on the period-1 orbit (below the warning
+    threshold of the periodic-orbit gradient): with 400 periods the translational stage was still
+    3e-4 away and every gradient step warned that it could not be trusted."""
+    import inspect
+
+    from optim.studies import profile_shift as study
+
+    d = {k: v.default for k, v in inspect.signature(study.run).parameters.items()}
+    model_kw = {"errors": d["errors"], "n_harmonics": d["n_harmonics"], "model": d["model"]}
+    sim_kw = {"method": "fixed", "n_transient": d["n_transient"], "n_periods": d["n_periods"], "saveat": "dense",
+              "n_per_period": d["n_per_period"]}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Sainsot fit range notes
+        m0, _ = design.model(*X0, **model_kw)
+        sp = solve.fixed_step_count(m0, n_per_period=d["n_per_period"])
+        _, r, _ = study._simulate_share(design, *X0, model_kw, sim_kw, sp)
+    assert float(r.periodicity_error) < solve.PERIODICITY_WARN, float(r.periodicity_error)
