@@ -400,7 +400,7 @@ def cmd_modes(args) -> int:
         return 0
 
     overrides = {"gyroscopic": True} if getattr(args, "gyroscopic", False) else {}
-    with Progress("modes", total=2, quiet=args.quiet) as prog:  # building the stiffness takes seconds
+    with Progress("modes", total=2, quiet=args.quiet or args.json) as prog:  # building the stiffness takes seconds
         _, src, model, info = _build(args, source, **overrides)
         prog.update(note=f"model built ({model.n_dofs} dofs); solving the eigenproblem")
         rep = modes_report(model, info)
