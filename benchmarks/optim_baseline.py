@@ -81,20 +81,35 @@ def runs_from(problem, z0, adam_steps: int, adam_lr: float):
     traces["BFGS (exact gradient)"] = tr
 
     for method, opts in (("Newton-CG", {"xtol": 1e-12}), ("trust-krylov", {"gtol": 1e-12})):
-        tr, cache = [], {}
-
-        def get(z):
-            key = tuple(np.asarray(z))
-            if key not in cache:
-                v, g, h = vgh(jnp.asarray(z))
-                cache[key] = (float(v), np.asarray(g), np.asarray(h))
-                tr.append(float(v))
-            return cache[key]
-
-        minimize(lambda z: get(z)[0], z0, jac=lambda z: get(z)[1], hess=lambda z: get(z)[2], method=method,
-                 options={"maxiter": 60, **opts})
-        traces[f"{method} (exact Hessian)"] = tr
+        traces[f"{method} (exact Hessian)"] = hessian_method_trace(vgh, z0, method, opts)
     return traces
+
+
+def hessian_method_trace(vgh, z0, method: str, opts: dict) -> list[float]:
+    """Objective trace (one entry per solver run, i.e. per new point) of scipy's `method` on the
+    value, gradient and Hessian of `vgh` (each point evaluated once, all three together)."""
+    from scipy.optimize import minimize
+
+    tr, cache = [], {}
+
+    def get(z):
+        key = tuple(np.asarray(z))
+        if key not in cache:
+            v, g, h = vgh(jnp.asarray(z))
+            cache[key] = (float(v), np.asarray(g), np.asarray(h))
+            tr.append(float(v))
+        return cache[key]
+
+    minimize(lambda z: get(z)[0], z0, jac=lambda z: get(z)[1], hess=lambda z: get(z)[2], method=method,
+             options={"maxiter": 60, **opts})
+    return tr
+
+
+def append_results(lines: list[str]) -> None:
+    """Append a section to benchmarks/RESULTS_optim.md and print it."""
+    with open(ROOT / "benchmarks" / "RESULTS_optim.md", "a") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
 
 
 def reach(trace, level):
@@ -188,9 +203,7 @@ def main(argv=None):
                 n = m["runs_to_nm_best_1e-8"][k]
                 cells.append("–" if n is None else str(n))
             lines.append(f"| ({m['start_z'][0]:.2f}, {m['start_z'][1]:.2f}) | {m['nm_best']:.6f} | " + " | ".join(cells) + " |")
-    with open(ROOT / "benchmarks" / "RESULTS_optim.md", "a") as fh:
-        fh.write("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    append_results(lines)
 
 
 if __name__ == "__main__":

@@ -40,14 +40,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from optim_baseline import append_results, hessian_method_trace, reach  # noqa: E402  (the same counting as that benchmark)
 
 DELTAS = (1e-4, 1e-6, 1e-8)
-
-
-def reach(trace, level):
-    """1-based index of the first run whose best-so-far objective is ≤ level (None if never)."""
-    acc = np.minimum.accumulate(np.asarray(trace))
-    return int(np.argmax(acc <= level)) + 1 if np.any(acc <= level) else None
 
 
 def cmaes_trace(loss, z0, sigma0: float, rng_value: int, max_evals: int):
@@ -65,21 +62,7 @@ def cmaes_trace(loss, z0, sigma0: float, rng_value: int, max_evals: int):
 
 
 def trust_krylov_trace(vgh, z0):
-    from scipy.optimize import minimize
-
-    trace, cache = [], {}
-
-    def get(z):
-        key = tuple(np.asarray(z))
-        if key not in cache:
-            v, g, h = vgh(jnp.asarray(z))
-            cache[key] = (float(v), np.asarray(g), np.asarray(h))
-            trace.append(float(v))
-        return cache[key]
-
-    minimize(lambda z: get(z)[0], z0, jac=lambda z: get(z)[1], hess=lambda z: get(z)[2], method="trust-krylov",
-             options={"maxiter": 60, "gtol": 1e-12})
-    return trace
+    return hessian_method_trace(vgh, z0, "trust-krylov", {"gtol": 1e-12})
 
 
 def main(argv=None):
@@ -143,9 +126,7 @@ def main(argv=None):
                            ("multi-start trust-krylov", "multistart_trust_krylov_runs_to_within")):
             cells = [cell(r["cmaes_runs_to_within"][str(d)], r[key][str(d)]) for d in DELTAS]
             lines.append(f"| {r['rng']} | {r['evaluations']} | {r['best']:.10f} | {label} | " + " | ".join(cells) + " |")
-    with open(ROOT / "benchmarks" / "RESULTS_optim.md", "a") as fh:
-        fh.write("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    append_results(lines)
 
 
 if __name__ == "__main__":
