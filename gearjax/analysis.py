@@ -77,7 +77,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._arrays import is_concrete
+from ._arrays import as_float_or_none, is_concrete
 from .model import GearTrainModel
 
 __all__ = [
@@ -240,11 +240,9 @@ def load_sharing_from_forces(
         f = jnp.sqrt(f**2 + jnp.asarray(smooth_abs) ** 2)
     tt = temperature if time_temperature is None else time_temperature
 
-    def as_array(v):
-        return None if v is None else jnp.asarray(v, dtype=float)
-
-    out = _load_sharing_core(f, definition, as_array(ideal_force), as_array(temperature), as_array(tt),
-                             as_array(clip_scale), tuple(meshes))
+    # floats as arrays: a Python float would be a static argument, one compilation per value
+    out = _load_sharing_core(f, definition, as_float_or_none(ideal_force), as_float_or_none(temperature),
+                             as_float_or_none(tt), as_float_or_none(clip_scale), tuple(meshes))
     ref_h = out.reference_force
     if is_concrete(ref_h) and bool(np.any(~(np.asarray(ref_h) > 0))):
         warnings.warn(

@@ -45,7 +45,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._arrays import is_concrete
+from ._arrays import as_float_or_none, is_concrete
 from .forces.meshes import backlash, contact_indicator, deadzone, smooth_deadzone
 from .model import GearTrainModel
 
@@ -334,10 +334,8 @@ def make_system(
     `scaled=False` gives unit scales (physical variables, time in s). `omega_ref` [rad/s] and
     `length_scale` [m] override the automatic choices; `scales` overrides everything.
     """
-    def as_array(v):  # a Python float would be a static argument: one compilation per value
-        return None if v is None else jnp.asarray(v, dtype=float)
-
-    return _make_system(model, bool(scaled), as_array(omega_ref), as_array(length_scale), scales)
+    # floats as arrays: a Python float would be a static argument, one compilation per value
+    return _make_system(model, bool(scaled), as_float_or_none(omega_ref), as_float_or_none(length_scale), scales)
 
 
 @eqx.filter_jit
