@@ -228,28 +228,21 @@ def paper_agreement(wh: np.ndarray, types: list[str]) -> list[dict]:
 
 
 def coarse_intervals(wh: np.ndarray, types: list[str], min_run: int = 3) -> list[dict]:
-    """Runs of equal :func:`coarse_type` along ω_h; a run of fewer than `min_run` values between
-    two runs of one type is absorbed into them (counted in ``absorbed``), so isolated values do
-    not split an interval."""
-    runs = [[c, i, i] for i, c in enumerate(coarse_type(t) for t in types)]
-    merged: list = []
-    for r in runs:
-        if merged and merged[-1][0] == r[0]:
-            merged[-1][2] = r[2]
+    """:func:`intervals` of :func:`coarse_type` along ω_h; a run of fewer than `min_run` values
+    between two runs of one type (each at least `min_run` long) is absorbed into them (counted in
+    ``absorbed``), so isolated values do not split an interval."""
+    runs = [{**iv, "absorbed": 0} for iv in intervals(wh, [coarse_type(t) for t in types])]
+    k = 1
+    while k < len(runs) - 1:
+        a, m, b = runs[k - 1:k + 2]
+        if m["n_values"] < min_run and a["type"] == b["type"] and min(a["n_values"], b["n_values"]) >= min_run:
+            runs[k - 1:k + 2] = [{"from": a["from"], "to": b["to"], "type": a["type"],
+                                  "n_values": a["n_values"] + m["n_values"] + b["n_values"],
+                                  "absorbed": a["absorbed"] + b["absorbed"] + m["n_values"]}]
+            k = 1  # the merged run may now neighbour another short one: scan again
         else:
-            merged.append(r + [0])
-    changed = True
-    while changed:
-        changed = False
-        for k in range(1, len(merged) - 1):
-            a, m, b = merged[k - 1], merged[k], merged[k + 1]
-            if m[2] - m[1] + 1 < min_run and a[0] == b[0] and (a[2] - a[1] + 1) >= min_run \
-                    and (b[2] - b[1] + 1) >= min_run:
-                merged[k - 1:k + 2] = [[a[0], a[1], b[2], a[3] + b[3] + m[2] - m[1] + 1]]
-                changed = True
-                break
-    return [{"from": float(wh[i]), "to": float(wh[j]), "type": c, "n_values": j - i + 1, "absorbed": n}
-            for c, i, j, n in merged]
+            k += 1
+    return runs
 
 
 def intervals(wh: np.ndarray, types: list[str]) -> list[dict]:
@@ -268,14 +261,17 @@ def intervals(wh: np.ndarray, types: list[str]) -> list[dict]:
 # --------------------------------------------------------------------------------------------
 # Lyapunov exponent with the rigid mode projected out
 # --------------------------------------------------------------------------------------------
-def rigid_free_tangent(model, system, seed: int = 0) -> jnp.ndarray:
+def m_orthogonal_to_free_modes(model, v: np.ndarray) -> np.ndarray:
+    """Rows of `v` (…, n) with their components along the free modes (K̄ u = 0,
+    :func:`gearjax.static.rigid_body_modes`; three with a slipping clutch) removed M-orthogonally."""
     M = np.asarray(model.mass)
-    K = np.asarray(model.stiffness + model.mean_mesh_stiffness_matrix())
-    w, V = np.linalg.eigh(0.5 * (K + K.T))
-    U = V[:, np.abs(w) < 1e-9 * np.max(np.abs(w))]  # free modes (K u = 0): two with a slipping clutch
+    U = np.asarray(static.rigid_body_modes(model))
+    return v - (v @ M @ U) @ np.linalg.solve(U.T @ M @ U, U.T)
+
+
+def rigid_free_tangent(model, system, seed: int = 0) -> jnp.ndarray:
     rng = np.random.default_rng(seed)
-    v = rng.standard_normal((2, M.shape[0]))
-    v -= (v @ M @ U) @ np.linalg.solve(U.T @ M @ U, U.T)  # M-orthogonal to every free mode
+    v = m_orthogonal_to_free_modes(model, rng.standard_normal((2, model.n_dofs)))
     s = np.asarray(system.scales.q_scale)
     wref = float(system.scales.omega_ref)
     vs = np.concatenate([v[0] / s, v[1] / (s * wref)])
@@ -307,12 +303,7 @@ def initial_state(base, tmodel, p, info, args):
     b, wn = float(p.backlash), float(info.omega_n)
     V = np.asarray(base.mesh_rows)
     qd = np.linalg.pinv(V) @ np.full(V.shape[0], args.start_velocity * b * wn)
-    M = np.asarray(base.mass)
-    K = np.asarray(base.stiffness + base.mean_mesh_stiffness_matrix())
-    w, E = np.linalg.eigh(0.5 * (K + K.T))
-    U = E[:, np.abs(w) < 1e-9 * np.max(np.abs(w))]
-    qd = qd - U @ np.linalg.solve(U.T @ M @ U, U.T @ M @ qd)
-    return np.zeros(n), qd
+    return np.zeros(n), m_orthogonal_to_free_modes(base, qd)
 
 
 def run_mu(params, mu: float, wh: np.ndarray, args) -> dict:

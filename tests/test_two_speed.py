@@ -323,3 +323,28 @@ def test_example_smoke(tmp_path):
         assert r["n_distinct_poincare_points"] >= 1 and isinstance(r["motion"]["type"], str)
         assert r["max_vibratory_clutch_slip_over_nominal"] < 0.05  # the clutch keeps sliding
         assert r["min_deflection_over_backlash_all_meshes"] > 1.0
+
+
+def test_bifurcation_example_interval_rules():
+    """examples/two_speed_bifurcation.py's interval rules on hand-made sequences: a short run
+    between two long runs of one coarse type is absorbed, not otherwise; a settling run counts as
+    the period it settles to; the free-mode projection leaves no momentum along the free modes."""
+    import importlib.util
+
+    path = Path(__file__).parents[1] / "examples" / "two_speed_bifurcation.py"
+    spec = importlib.util.spec_from_file_location("two_speed_bifurcation_example", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    p1, ch = "period-1", "chaotic"
+    types = [p1] * 3 + ["quasi-periodic", ch] + [p1, "settling → period-1", p1] + [ch] * 2 + [p1] * 2
+    wh = np.arange(len(types), dtype=float)
+    got = [(r["type"], r["n_values"], r["absorbed"]) for r in mod.coarse_intervals(wh, types)]
+    # the 2-value non-periodic run sits between two 3-value period-1 runs: absorbed; the later
+    # 2-value chaotic run has a 2-value neighbour: kept
+    assert got == [("period-1", 8, 2), ("non-periodic", 2, 0), ("period-1", 2, 0)]
+    assert [r["type"] for r in mod.intervals(wh, types)][:3] == [p1, "quasi-periodic", ch]
+    model, _ = ts.two_speed(ts.load_two_speed_preset(), omega_h=0.6)
+    v = mod.m_orthogonal_to_free_modes(model, np.random.default_rng(0).standard_normal(model.n_dofs))
+    free = np.asarray(static.rigid_body_modes(model))
+    assert free.shape[1] == 3
+    np.testing.assert_allclose(free.T @ np.asarray(model.mass) @ v, 0.0, atol=1e-12 * np.abs(v).max())
