@@ -256,14 +256,17 @@ class StageShiftDesign:
         """(model, :class:`~gearjax.multistage.TrainInfo`) of the stage alone with shifts
         (x_s, x_p, coaxial x_r), built by :func:`gearjax.multistage.ngw3_from_config`
         (``stages=[stage]``; `kwargs` go there: `errors`, `speed_rpm`, `n_harmonics`, …). Traceable
-        in x (eager ``jax.grad``/``jax.jvp``; the builder validates the config with Python checks, so
-        it is not ``jit``-ed)."""
+        in x, eagerly (``jax.grad``, ``jax.jvp``) and under ``jax.jit``: the builder's Python checks
+        of the configuration need concrete numbers, so it runs under
+        ``jax.ensure_compile_time_eval`` — what does not depend on x is computed (and checked) at
+        trace time, only the x-dependent geometry, stiffness and phasing are staged."""
         from gearjax import multistage
 
         if self.cfg is None or self.stage is None:
             raise ValueError("model() needs a design made by StageShiftDesign.from_config(cfg, stage)")
-        return multistage.ngw3_from_config(self.cfg, stages=[self.stage],
-                                           profile_shifts={self.stage: self.shifts(x_sun, x_planet)}, **kwargs)
+        with jax.ensure_compile_time_eval():
+            return multistage.ngw3_from_config(self.cfg, stages=[self.stage],
+                                               profile_shifts={self.stage: self.shifts(x_sun, x_planet)}, **kwargs)
 
 
 def to_unconstrained(value: float, lower: float, upper: float) -> float:

@@ -113,9 +113,10 @@ def dynamic(design):
         ls = analysis.load_sharing(m, r.mesh_force, definition="instantaneous").smooth_mean
         return rms + ls, r.periodicity_error
 
+    @jax.jit
     def value_and_grad(x):
-        """Forward mode (two variables); the central differences reuse its primal output, the plain
-        objective, so the solver's derivative program is the only one compiled."""
+        """Forward mode (two variables), jitted from the shifts on (the builder is jittable); the
+        central differences reuse its primal output, the plain objective, so one program is compiled."""
         grad, out = jax.jacfwd(lambda xx: (lambda o: (o[0], o))(objective(xx)), has_aux=True)(x)
         return out, grad
 
@@ -131,15 +132,23 @@ def dynamic(design):
 
 @pytest.mark.slow
 def test_model_at_file_shifts_equals_builder_default(design):
-    """The profile-shift path (traced phase, carrier of the file geometry) builds the same model as
-    the plain builder at the file's shifts."""
+    """The profile-shift path (traced phase, carrier of the file geometry), built under ``jax.jit``
+    from the shifts, gives the same model as the plain builder at the file's shifts."""
+    import equinox as eqx
+
     from gearjax import multistage
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ref, _ = multistage.ngw3_from_config(design.cfg, stages=["I"], **MODEL)
-        got, _ = multistage.ngw3_from_config(design.cfg, stages=["I"], profile_shifts={"I": design.file_shifts},
-                                             **MODEL)
+
+        @eqx.filter_jit
+        def build(shifts):  # what StageShiftDesign.model does, with the file's own ring shift
+            with jax.ensure_compile_time_eval():
+                return multistage.ngw3_from_config(design.cfg, stages=["I"], profile_shifts={"I": shifts}, **MODEL)[0]
+
+        got = build(jnp.asarray(design.file_shifts))
+    assert jax.tree_util.tree_structure(got) == jax.tree_util.tree_structure(ref)
     for a, b in zip(jax.tree_util.tree_leaves(ref), jax.tree_util.tree_leaves(got)):
         np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-13, atol=0)
 

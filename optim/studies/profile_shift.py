@@ -107,9 +107,7 @@ def run(*, objective: str = "load-sharing", steps: int | None = None, learning_r
         p = design.penalty(x[0], x[1], penalty_weight)
         return j + p, (j, p)
 
-    vg = jax.value_and_grad(total, has_aux=True)
-    if objective == "fluctuation":
-        vg = jax.jit(vg)  # geometry + energy method only: jittable
+    vg = jax.jit(jax.value_and_grad(total, has_aux=True))
     z = jnp.asarray([to_unconstrained(v, *bounds[n]) for v, n in zip(x_start, NAMES)])
     opt = optax.adam(learning_rate)
     state = opt.init(z)
