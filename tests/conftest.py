@@ -1,8 +1,20 @@
-"""Suite-wide pytest set-up: the modules with the longest tests (mostly solver compilations of
-gradient checks) are scheduled first, so that with ``pytest -n 2`` the two workers do not end on a
-long test each other waits for. Order within a module is kept (module fixtures are set up once)."""
+"""Suite-wide pytest set-up.
+
+- The modules with the longest tests (mostly solver compilations of gradient checks) are scheduled
+  first, so that with ``pytest -n 2`` the two workers do not end on a long test each other waits
+  for. Order within a module is kept (module fixtures are set up once).
+- With pytest-xdist the workers share one JAX persistent compilation cache, in a temporary
+  directory made for the run and removed after it: about two thirds of the suite's time is XLA
+  compilation, and many programs (the same model's solver in several modules, the same small eager
+  ops) would otherwise be compiled once per worker. Set ``GEARJAX_TEST_COMPILATION_CACHE=0`` to
+  turn it off.
+"""
 
 from __future__ import annotations
+
+import os
+import shutil
+import tempfile
 
 # longest first, from `make test`'s --durations report
 LONG_MODULES = (
@@ -20,6 +32,33 @@ LONG_MODULES = (
     "test_solve.py",
     "test_fast_fixed.py",
 )
+
+_CACHE_ENV = "GEARJAX_TEST_JAX_CACHE_DIR"
+
+
+def pytest_configure(config):
+    if os.environ.get("GEARJAX_TEST_COMPILATION_CACHE", "1") == "0":
+        return
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller made the directory
+        path = os.environ.get(_CACHE_ENV)
+    elif config.pluginmanager.hasplugin("xdist") and config.getoption("numprocesses", None):
+        path = tempfile.mkdtemp(prefix="gearjax-test-jax-cache-")
+        os.environ[_CACHE_ENV] = path  # inherited by the workers, started after this hook
+        config._gearjax_cache_dir = path
+    else:
+        path = None  # one process: JAX's in-memory cache already shares compilations
+    if path:
+        import jax
+
+        jax.config.update("jax_compilation_cache_dir", path)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def pytest_unconfigure(config):
+    path = getattr(config, "_gearjax_cache_dir", None)
+    if path:
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def pytest_collection_modifyitems(session, config, items):
