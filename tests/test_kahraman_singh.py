@@ -98,8 +98,12 @@ def test_up_down_continuation_hysteresis_band():
     diff = np.abs(up["p2p"] - down["p2p"])
     band = (om > 0.34) & (om < 0.55)
     # measured: the branches differ by > 1 in p2p for Ω = 0.35 … 0.50 on this grid (down ≈ 2.2–3.2
-    # against up ≈ 0.3–1.0 for 0.40–0.50) and agree to < 4e-9 everywhere else
-    assert np.all(diff[~band] < 1e-4), (om[~band], diff[~band])
+    # against up ≈ 0.3–1.0 for 0.40–0.50) and agree to < 4e-9 from 0.55 up. Ω = 0.30 is where the
+    # large branch ends: whether the down sweep has left it there depends on rounding (the same
+    # run compiled at XLA's optimisation level 0 is still on it, p2p 1.56 against 0.32), so that
+    # point is not asserted
+    above = om >= 0.55
+    assert np.all(diff[above] < 1e-4), (om[above], diff[above])
     assert np.all(diff[band] > 1.0), (om[band], diff[band])
     # the large down branch reaches the back flank (double-sided impacts) at Ω = 0.40, 0.45
     assert np.sum(down["x_min"][band] < -1.0) >= 2
