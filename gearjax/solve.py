@@ -521,8 +521,13 @@ def _warn_not_periodic(resid) -> None:
             "finite run.", UserWarning, stacklevel=2)
 
 
+def _relative(d, y):
+    """max|d| / max|y| (guarded against y = 0)."""
+    return jnp.max(jnp.abs(d)) / jnp.maximum(jnp.max(jnp.abs(y)), jnp.finfo(y.dtype).tiny)
+
+
 def _residual(py, y_s):
-    return jnp.max(jnp.abs(py - y_s)) / jnp.maximum(jnp.max(jnp.abs(y_s)), jnp.finfo(y_s.dtype).tiny)
+    return _relative(py - y_s, y_s)
 
 
 def _period_map_newton(pm, y):
@@ -543,7 +548,7 @@ def _monodromy_inverse(pm_fwd, y_s, theta):
     py, amat = _period_map_newton(lambda yy: pm_fwd(yy, theta), y_s)
     # distance to the fixed point (one Newton step of the shooting method), relative: the larger of
     # it and the residual decides the warning (a slow mode makes a small residual a far start)
-    dist = jnp.max(jnp.abs(amat @ (py - y_s))) / jnp.maximum(jnp.max(jnp.abs(y_s)), jnp.finfo(y_s.dtype).tiny)
+    dist = _relative(amat @ (py - y_s), y_s)
     jax.debug.callback(_warn_not_periodic, jnp.maximum(_residual(py, y_s), dist))
     return amat
 

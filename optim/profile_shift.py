@@ -260,13 +260,17 @@ class StageShiftDesign:
         of the configuration need concrete numbers, so it runs under
         ``jax.ensure_compile_time_eval`` — what does not depend on x is computed (and checked) at
         trace time, only the x-dependent geometry, stiffness and phasing are staged."""
+        return self.model_from_shifts(self.shifts(x_sun, x_planet), **kwargs)
+
+    def model_from_shifts(self, shifts, **kwargs):
+        """As :meth:`model`, for the three shifts (x_s, x_p, x_r) as given (no coaxial ring)."""
         from gearjax import multistage
 
         if self.cfg is None or self.stage is None:
             raise ValueError("model() needs a design made by StageShiftDesign.from_config(cfg, stage)")
         with jax.ensure_compile_time_eval():
-            return multistage.ngw3_from_config(self.cfg, stages=[self.stage],
-                                               profile_shifts={self.stage: self.shifts(x_sun, x_planet)}, **kwargs)
+            return multistage.ngw3_from_config(self.cfg, stages=[self.stage], profile_shifts={self.stage: shifts},
+                                               **kwargs)
 
 
 def to_unconstrained(value: float, lower: float, upper: float) -> float:

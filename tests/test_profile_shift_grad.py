@@ -141,13 +141,8 @@ def test_model_at_file_shifts_equals_builder_default(design):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ref, _ = multistage.ngw3_from_config(design.cfg, stages=["I"], **MODEL)
-
-        @eqx.filter_jit
-        def build(shifts):  # what StageShiftDesign.model does, with the file's own ring shift
-            with jax.ensure_compile_time_eval():
-                return multistage.ngw3_from_config(design.cfg, stages=["I"], profile_shifts={"I": shifts}, **MODEL)[0]
-
-        got = build(jnp.asarray(design.file_shifts))
+        # the design's path with the file's own ring shift (model() would use the coaxial one)
+        got = eqx.filter_jit(lambda s: design.model_from_shifts(s, **MODEL)[0])(jnp.asarray(design.file_shifts))
     assert jax.tree_util.tree_structure(got) == jax.tree_util.tree_structure(ref)
     for a, b in zip(jax.tree_util.tree_leaves(ref), jax.tree_util.tree_leaves(got)):
         np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-13, atol=0)
