@@ -198,6 +198,7 @@ def _pinv_psd(kmat: Array, rel_tol: float = 1e-10) -> Array:
     return (vec * inv) @ vec.T
 
 
+@eqx.filter_jit  # one compiled program per model structure, not a dozen eager op compilations
 def linear_static(model: GearTrainModel) -> Array:
     """Linear static deflection q_st = K̄⁺ (f0 − Vᵀ k̄ e0), ignoring backlash [m|rad], with K̄ the
     model's static stiffness (:meth:`GearTrainModel.static_stiffness_matrix`).
@@ -209,6 +210,7 @@ def linear_static(model: GearTrainModel) -> Array:
     return _pinv_psd(kbar) @ rhs
 
 
+@eqx.filter_jit
 def default_backlash_width(model: GearTrainModel, fraction: float = 0.05) -> Array:
     """Default transition width w_j [m] of the smooth dead zone: `fraction` × the linear static
     mesh deflection |V q_st + e0|_j beyond the gap (so the smooth static force is within

@@ -633,9 +633,14 @@ def _shoot(pm, y, iterations: int):
 
 
 @eqx.filter_jit
-def _core_fixed(system: DynamicSystem, y0, h, n_tr: int, n_periods: int, n_pp: int, stride: int,
-                solver, transient_gradient: str, shooting: int = 0):
+def _core_fixed(system: DynamicSystem, y0, h, n_tr, n_periods: int, n_pp: int, stride: int,
+                solver, transient_gradient: str, shooting: int = 0, transient: bool | None = None):
+    """`n_tr` transient steps: a Python int, or (when the transient's gradient is stopped) an
+    integer array, so that runs differing only in transient length share one compilation;
+    `transient` (static) says whether there is one (None: n_tr > 0, n_tr an int)."""
     stop_transient = transient_gradient != "full"
+    if transient is None:
+        transient = n_tr > 0
     term = dfx.ODETerm(vector_field)
 
     if solver is None:
@@ -655,34 +660,45 @@ def _core_fixed(system: DynamicSystem, y0, h, n_tr: int, n_periods: int, n_pp: i
     # Time from an integer step counter: step i starts at τ = i·h (one rounding), so no rounding
     # accumulates over a long transient (τ += h drifted by ~1e-11 relative after 1.6e6 steps) and
     # the samples fall on t_s + k·T/n_pp to the last bits.
+    # The counter is a float holding an integer (exact below 2^53): i·h is the same number as
+    # with an integer counter, and a traced start i0 can ride in `theta` below as a float.
     def run_steps(sys, y, i0, nsteps, hh=h):
         def body(carry, _):
             yy, i = carry
-            return (step(sys, yy, i * hh, hh), i + 1), None
+            return (step(sys, yy, i * hh, hh), i + 1.0), None
 
-        (y, _), _ = jax.lax.scan(body, (y, jnp.asarray(i0)), None, length=nsteps)
+        (y, _), _ = jax.lax.scan(body, (y, jnp.asarray(i0, dtype=float)), None, length=nsteps)
         return y
 
     sp = n_pp * stride  # steps per period
-    if n_tr > 0:
-        sys_tr = jax.lax.stop_gradient(system) if stop_transient else system
-        y_tr = jax.lax.stop_gradient(y0) if stop_transient else y0
-        y = run_steps(sys_tr, y_tr, 0, n_tr)
-        if stop_transient:
-            y = jax.lax.stop_gradient(y)
+    if transient and stop_transient:  # no derivative flows through it: a loop of traced length
+        # everything the loop reads is in its carry (a closure over the system leaked a tracer
+        # under jax.grad's linearisation of the enclosing jit)
+        def tr_body(c):
+            i, n, yy, sys_c, hh = c
+            return i + 1, n, step(sys_c, yy, i * hh, hh), sys_c, hh
+
+        n_arr = jnp.asarray(n_tr)
+        carry = jax.lax.stop_gradient((jnp.zeros_like(n_arr), n_arr, y0, system, h))
+        y = jax.lax.while_loop(lambda c: c[0] < c[1], tr_body, carry)[2]
+        y = jax.lax.stop_gradient(y)
+    elif transient:
+        y = run_steps(system, y0, 0, n_tr)
     else:
         y = y0
     finite_tr = _finite(y)
     if shooting:
         y = _shoot(lambda yy: run_steps(jax.lax.stop_gradient(system), yy, n_tr, sp), jax.lax.stop_gradient(y),
                    shooting)
-    if transient_gradient == "periodic" and (n_tr > 0 or shooting):  # no transient: the run from y0 as it is
+    if transient_gradient == "periodic" and (transient or shooting):  # no transient: the run from y0 as it is
         sys_dyn, sys_static = eqx.partition(system, eqx.is_inexact_array)
 
         def pmap(yy, theta):
-            return run_steps(eqx.combine(theta[0], sys_static), yy, n_tr, sp, theta[1])
+            return run_steps(eqx.combine(theta[0], sys_static), yy, theta[2], sp, theta[1])
 
-        y = _orbit_start_jvp(pmap, jax.lax.stop_gradient(y), (sys_dyn, h))
+        # the start step is in theta (a closed-over traced integer leaks from closure_convert)
+        i_start = jax.lax.stop_gradient(jnp.asarray(n_tr, dtype=float))
+        y = _orbit_start_jvp(pmap, jax.lax.stop_gradient(y), (sys_dyn, h, i_start))
 
     @jax.checkpoint
     def period_body(yy, k):
@@ -766,15 +782,20 @@ def _core_adaptive(system: DynamicSystem, y0, tau_s, tau_grid, tau_end, solver, 
     tau_grid = jnp.clip(tau_grid, tau_s, tau_end)
     tau_p = jnp.reshape(jnp.clip(tau_w0 + tau_period, tau_s, tau_end), (1,))
     tau_0 = jnp.reshape(jnp.clip(tau_w0, tau_s, tau_end), (1,))
-    saveat = dfx.SaveAt(subs=[dfx.SubSaveAt(ts=tau_grid), dfx.SubSaveAt(t1=True),
-                              dfx.SubSaveAt(ts=jnp.concatenate([tau_0, tau_p]))])
+    # one sorted save list (the grid, then the window's start and one period later) and the end
+    # state (its own SubSaveAt: after a failure diffrax writes it where the saving stopped)
+    n_grid = tau_grid.shape[0]
+    ts_all = jnp.concatenate([tau_grid, tau_0, tau_p])
+    order = jnp.argsort(ts_all, stable=True)
+    saveat = dfx.SaveAt(subs=[dfx.SubSaveAt(ts=ts_all[order]), dfx.SubSaveAt(t1=True)])
     sol = dfx.diffeqsolve(
         term, solver, tau_s, tau_end, dt0, y_s, system, saveat=saveat,
         stepsize_controller=controller_st, max_steps=max_steps, throw=False, adjoint=adjoint,
     )
-    y_w = sol.ys[2]
+    ys_all = sol.ys[0][jnp.argsort(order)]
+    ys, y_w = ys_all[:n_grid], ys_all[n_grid:]
     periodicity = jax.lax.stop_gradient(_residual(y_w[1], y_w[0]))
-    ys, y_last = sol.ys[0], sol.ys[1][-1]
+    y_last = sol.ys[1][-1]
     t_last = sol.ts[1][-1]
     f_last = vector_field(t_last, y_last, system)
     finite_last = _finite(y_last) & jnp.all(jnp.isfinite(f_last))
@@ -1078,8 +1099,11 @@ def _simulate(model, window: SteadyWindow, step: FixedSteps | Adaptive, *, y0, s
             n_tr_steps = int(math.ceil(float(t_transient) / float(h_t) - 1e-9))
         else:
             n_tr_steps = int(round((n_transient or 0) * sp))
+        # a stopped transient's length is traced: runs that differ only in it share one program
+        n_tr_arg = n_tr_steps if window.gradient == "full" else jnp.asarray(n_tr_steps)
         taus, ys, tau_end, y_end, status, nsteps, per = _core_fixed(
-            system, y0s, h, n_tr_steps, n_periods, n_pp, stride, step.solver, window.gradient, window.shooting
+            system, y0s, h, n_tr_arg, n_periods, n_pp, stride, step.solver, window.gradient, window.shooting,
+            transient=n_tr_steps > 0,
         )
         res = _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, per, dt=h_t, period=T,
                         steps_per_period=sp, n_periods=n_periods, n_per_period=n_pp)
@@ -1106,7 +1130,7 @@ def _simulate(model, window: SteadyWindow, step: FixedSteps | Adaptive, *, y0, s
         t_end = jnp.maximum(ts_user[-1], t_s + n_periods * T)
         n_pp_res = 0
     else:
-        t_grid = t_s + T * jnp.arange(n_periods * n_pp) / n_pp
+        t_grid = _uniform_grid(t_s, T, n_periods * n_pp, n_pp)
         t_end = t_s + n_periods * T
         n_pp_res = n_pp
 
@@ -1166,15 +1190,46 @@ def _simulate(model, window: SteadyWindow, step: FixedSteps | Adaptive, *, y0, s
     else:
         ctrl_tr = controller(0.0, t_s) if has_transient else None
         ctrl_st = controller(t_s, t_end)
+    # The save grid is padded to a bucketed length (its last time repeated) and cut back after:
+    # runs that differ only in how many points they save share one compiled solve. Save times do
+    # not move the steps (diffrax interpolates them), so the kept rows are unchanged.
+    n_save = int(t_grid.shape[0])
+    t_grid = _pad_grid(t_grid, _save_bucket(n_save))
     taus, ys, tau_end, y_end, status, nsteps, per = _core_adaptive(
         system, y0s, tau_s, w * t_grid, w * t_end, solver_, ctrl_tr, ctrl_st, int(max_steps),
         _diffrax_adjoint(step.adjoint), window.gradient, dt0_, w * T, tau_w0,
     )
     res = _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, per, dt=h_t, period=T,
-                    steps_per_period=sp, n_periods=n_periods, n_per_period=n_pp_res)
+                    steps_per_period=sp, n_periods=n_periods, n_per_period=n_pp_res, n_keep=n_save)
     if check:
         _raise_on_failure(res, max_steps=max_steps)
     return res
+
+
+def _uniform_grid(t_s, T, n: int, n_pp: int):
+    """t_s + T·k/n_pp, k = 0 … n−1 [s]; in numpy when the times are concrete (the same IEEE
+    operations as jnp's, without four eager compilations per grid length)."""
+    if is_concrete(t_s, T):
+        return jnp.asarray(np.asarray(t_s, dtype=float) + np.asarray(T, dtype=float) * np.arange(n) / n_pp)
+    return t_s + T * jnp.arange(n) / n_pp
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _pad_grid(t_grid, n_pad: int):
+    """`t_grid` extended to `n_pad` points by repeating its last time."""
+    n = t_grid.shape[0]
+    if n_pad <= n:
+        return t_grid
+    return jnp.concatenate([t_grid, jnp.broadcast_to(t_grid[-1], (n_pad - n,))])
+
+
+def _save_bucket(n: int) -> int:
+    """Padded length of a save grid of `n` points: 64 up to 64 points, then the next multiple of a
+    quarter of the power of two below `n` (at most 25 % extra rows)."""
+    if n <= 64:
+        return 64
+    q = 2 ** (int(math.floor(math.log2(n))) - 2)
+    return int(q * math.ceil(n / q))
 
 
 def _default_max_steps(model, T, t_s, t_end, rtol) -> int:
@@ -1209,10 +1264,18 @@ def _physical_outputs(model, scales, taus, ys, y_end):
     return ts, q, qd, mesh_deflections(model, ts, q), mesh_forces(model, ts, q, qd), q_end, qd_end
 
 
+@functools.partial(jax.jit, static_argnums=1)
+def _first_rows(arrays, n: int):
+    """The first `n` rows of each array (the save grid without its padding)."""
+    return tuple(a[:n] for a in arrays)
+
+
 def _assemble(model, system, taus, ys, tau_end, y_end, status, nsteps, periodicity, *, dt, period,
-              steps_per_period, n_periods, n_per_period) -> SimulationResult:
+              steps_per_period, n_periods, n_per_period, n_keep=None) -> SimulationResult:
     w = system.scales.omega_ref
     ts, q, qd, defl, force, q_end, qd_end = _physical_outputs(model, system.scales, taus, ys, y_end)
+    if n_keep is not None and n_keep < ts.shape[0]:
+        ts, q, qd, defl, force = _first_rows((ts, q, qd, defl, force), n_keep)
     return SimulationResult(
         ts=ts,
         q=q,
