@@ -1156,7 +1156,8 @@ def _simulate(model, window: SteadyWindow, step: FixedSteps | Adaptive, *, y0, s
         if max_steps is None:
             if not is_concrete(t_end):
                 raise ValueError("`max_steps` must be given when times are traced.")
-            max_steps = int(float(t_end) / float(h_t)) + 16
+            # a power of two (a bound, not the count): runs of similar length share a compilation
+            max_steps = 2 ** math.ceil(math.log2(int(float(t_end) / float(h_t)) + 16))
     else:
         sp = 0
         h_t = jnp.asarray(jnp.nan)
@@ -1250,8 +1251,9 @@ def _default_max_steps(model, T, t_s, t_end, rtol) -> int:
     rt = float(np.min(np.asarray(rtol)))
     per = (rho * T / (2 * math.pi) + 1.0) * (rt ** (-0.2) + 10.0)
     est = 4096 + 4 * periods * per
-    # a power of two, so runs that differ only in length/tolerance share one compilation
-    return int(min(2**22, 2 ** math.ceil(math.log2(est))))
+    # a power of four, so runs that differ only in length/tolerance share one compilation (a
+    # larger bound costs nothing in a forward run; reverse mode keeps ~sqrt(2·max_steps) checkpoints)
+    return int(min(2**22, 4 ** math.ceil(math.log(est, 4) - 1e-12)))
 
 
 @eqx.filter_jit
