@@ -1208,8 +1208,9 @@ def _simulate(model, window: SteadyWindow, step: FixedSteps | Adaptive, *, y0, s
 
 
 def _uniform_grid(t_s, T, n: int, n_pp: int):
-    """t_s + T·k/n_pp, k = 0 … n−1 [s]; in numpy when the times are concrete (the same IEEE
-    operations as jnp's, without four eager compilations per grid length)."""
+    """t_s + T·k/n_pp, k = 0 … n−1 [s]; in numpy when the times are concrete (correctly rounded,
+    and without four eager compilations per grid length; XLA's division by n_pp could differ from
+    it in the last bit)."""
     if is_concrete(t_s, T):
         return jnp.asarray(np.asarray(t_s, dtype=float) + np.asarray(T, dtype=float) * np.arange(n) / n_pp)
     return t_s + T * jnp.arange(n) / n_pp

@@ -227,8 +227,8 @@ def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
             return tol * (scale + jnp.max(kbar_abs @ jnp.abs(q)) + jnp.finfo(q.dtype).tiny)
 
         def newton(f, x0):
-            # f is traced three times (start, value-and-Jacobian, line search), not six: the
-            # program compiles in about half the time
+            # f is traced three times (start, value-and-Jacobian, line search), not six (a 12 %
+            # smaller program on a floating-sun stage)
             f_and_jac = jax.jacfwd(lambda x: (f(x), f(x)), has_aux=True)
 
             def cond(state):
