@@ -55,6 +55,7 @@ that gear [m] (r_b < r_c ≤ r_a). Along the line of action: s [m] measured from
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from functools import partial
 from typing import Any
@@ -315,13 +316,35 @@ def mesh_stiffness(pair: GearPair, theta, material: Material, *, max_pairs: int 
     _check_max_pairs(pair, max_pairs)
     _maybe_check(pair.gear1, "gear1")
     _maybe_check(pair.gear2, "gear2")
-    return _mesh_stiffness_core(pair, jnp.asarray(theta, dtype=float), material, int(max_pairs), int(n_nodes),
-                                bool(return_pairs), bool(foundation))
+    template, teeth = _teeth_apart(pair)
+    return _mesh_stiffness_core(template, teeth, jnp.asarray(theta, dtype=float), material, int(max_pairs),
+                                int(n_nodes), bool(return_pairs), bool(foundation))
 
 
-@partial(jax.jit, static_argnums=(3, 4, 5, 6))
-def _mesh_stiffness_core(pair, theta, material, max_pairs, n_nodes, return_pairs, foundation):
-    # one compiled program per (tooth numbers, θ shape, options) instead of hundreds of eager ops
+def _teeth_apart(pair: GearPair):
+    """(the pair with placeholder tooth numbers, its tooth numbers as a float array): the jitted
+    cores below take the tooth numbers as values, so gears that differ only in them (and in the
+    other, already traced, fields) share one compiled program."""
+    z = (pair.gear1.teeth, pair.gear2.teeth)
+    if not all(isinstance(v, (int, np.integer)) for v in z):  # already values (inside a core)
+        return pair, None
+    blank = GearPair(dataclasses.replace(pair.gear1, teeth=0), dataclasses.replace(pair.gear2, teeth=0))
+    return blank, jnp.asarray(z, dtype=float)
+
+
+def _teeth_together(template: GearPair, teeth) -> GearPair:
+    """Inverse of :func:`_teeth_apart` inside a core (Gear.teeth then holds a traced float; the
+    energy method uses it only in arithmetic)."""
+    if teeth is None:
+        return template
+    return GearPair(dataclasses.replace(template.gear1, teeth=teeth[0]),
+                    dataclasses.replace(template.gear2, teeth=teeth[1]))
+
+
+@partial(jax.jit, static_argnums=(4, 5, 6, 7))
+def _mesh_stiffness_core(template, teeth, theta, material, max_pairs, n_nodes, return_pairs, foundation):
+    # one compiled program per (θ shape, options) instead of hundreds of eager ops
+    pair = _teeth_together(template, teeth)
     period = 2.0 * jnp.pi / pair.gear1.teeth
     u = pair.gear1.base_radius * jnp.mod(theta, period)
     j = jnp.arange(max_pairs, dtype=float)
@@ -395,13 +418,15 @@ def mesh_stiffness_fourier(pair: GearPair, material: Material, n_harmonics: int,
         raise ValueError(f"`n_panels` must be ≥ 1 and `n_per_panel` ≥ 2 (got {npan}, {n_per_panel})")
     _maybe_check(pair.gear1, "gear1")
     _maybe_check(pair.gear2, "gear2")
-    return _fourier_core(pair, material, R, npan, int(n_per_panel), int(n_nodes), bool(foundation))
+    template, teeth = _teeth_apart(pair)
+    return _fourier_core(template, teeth, material, R, npan, int(n_per_panel), int(n_nodes), bool(foundation))
 
 
-@partial(jax.jit, static_argnums=(2, 3, 4, 5, 6))
-def _fourier_core(pair, material, R, npan, n_per_panel, n_nodes, foundation):
-    # compiled once per (tooth numbers, sizes): inside an eager jax.grad of a model builder the
-    # energy method is then one call (and one compiled derivative), not hundreds of eager ops
+@partial(jax.jit, static_argnums=(3, 4, 5, 6, 7))
+def _fourier_core(template, teeth, material, R, npan, n_per_panel, n_nodes, foundation):
+    # compiled once per (sizes, internal or external): inside an eager jax.grad of a model builder
+    # the energy method is then one call (and one compiled derivative), not hundreds of eager ops
+    pair = _teeth_together(template, teeth)
     s, w = _path_nodes(pair, npan, n_per_panel)
     k = single_pair_stiffness(pair, s, material, n_nodes=n_nodes, foundation=foundation).total
     pb = pair.base_pitch

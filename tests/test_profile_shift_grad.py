@@ -144,8 +144,10 @@ def test_model_at_file_shifts_equals_builder_default(design):
         # the design's path with the file's own ring shift (model() would use the coaxial one)
         got = eqx.filter_jit(lambda s: design.model_from_shifts(s, **MODEL)[0])(jnp.asarray(design.file_shifts))
     assert jax.tree_util.tree_structure(got) == jax.tree_util.tree_structure(ref)
+    # to round-off: under the jit the tooth numbers are constants of the energy-method program,
+    # in the plain builder they are its arguments (harmonic coefficients agree to ~2e-13)
     for a, b in zip(jax.tree_util.tree_leaves(ref), jax.tree_util.tree_leaves(got)):
-        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-13, atol=0)
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-12, atol=0)
 
 
 @pytest.mark.slow
