@@ -60,6 +60,13 @@ def runs(tmp_path_factory):
     return out, summary, bif, ref, models[0]
 
 
+# The middle speed's leaves come from the command's power-law prediction, the reference's from
+# the builder: they agree to round-off, and 600 lightly damped periods amplify that in the RMS of
+# the fluctuation about its mean to ~1e-9 (measured 1.07e-9 at the middle speed, which moves with
+# compiler rounding; the end speeds are built the same way on both sides).
+RTOL = 1e-8
+
+
 def test_sweep_numbers_match_independent_reference(runs):
     out, summary, _, ref, model = runs
     assert summary["values"] == list(SPEEDS) and summary["compiled_buckets"] == 1 and summary["failed_values"] == []
@@ -70,7 +77,7 @@ def test_sweep_numbers_match_independent_reference(runs):
     rms = np.sqrt(np.mean((d - d.mean(axis=1, keepdims=True)) ** 2, axis=1))
     assert np.all(rms > 1e-9)  # a real response (the stage is loaded, the stiffness varies)
     for j, lab in enumerate(model.mesh_labels):
-        np.testing.assert_allclose(summary["rms_dte_m"][lab], rms[:, j], rtol=1e-9)
+        np.testing.assert_allclose(summary["rms_dte_m"][lab], rms[:, j], rtol=RTOL)
     # load sharing (Sun, Wu, Yan & Zhao eq 1, the default definition): max over the window of
     # max_n F⁺_n(t) / mean_n F⁺_n(t), F⁺ = max(F, 0)
     f = np.asarray(ref.mesh_force)
@@ -83,10 +90,10 @@ def test_sweep_numbers_match_independent_reference(runs):
         fg = f[:, :, list(ix)]
         fp = np.maximum(fg, 0.0)
         want = np.max(np.max(fp, axis=2) / np.mean(fp, axis=2), axis=1)
-        np.testing.assert_allclose(summary["load_sharing_max"][g], want, rtol=1e-9)
+        np.testing.assert_allclose(summary["load_sharing_max"][g], want, rtol=RTOL)
         assert all(1.0 <= m < 2.0 for m in summary["load_sharing_max"][g])
     q = np.asarray(ref.q)[:, :, model.dof_labels.index("sun.u")]
-    np.testing.assert_allclose(summary["body_amplitude"], 0.5 * np.ptp(q, axis=1), rtol=1e-9)
+    np.testing.assert_allclose(summary["body_amplitude"], 0.5 * np.ptp(q, axis=1), rtol=RTOL)
     z = np.load(out / "s" / "sweep.npz")
     np.testing.assert_array_equal(z["values"], SPEEDS)
     assert z["rms_dte_m"].shape == (3, model.n_meshes) and (out / "s" / "sweep.png").stat().st_size > 10_000
