@@ -325,18 +325,13 @@ def _teeth_apart(pair: GearPair):
     """(the pair with placeholder tooth numbers, its tooth numbers as a float array): the jitted
     cores below take the tooth numbers as values, so gears that differ only in them (and in the
     other, already traced, fields) share one compiled program."""
-    z = (pair.gear1.teeth, pair.gear2.teeth)
-    if not all(isinstance(v, (int, np.integer)) for v in z):  # already values (inside a core)
-        return pair, None
     blank = GearPair(dataclasses.replace(pair.gear1, teeth=0), dataclasses.replace(pair.gear2, teeth=0))
-    return blank, jnp.asarray(z, dtype=float)
+    return blank, jnp.asarray([float(pair.gear1.teeth), float(pair.gear2.teeth)])
 
 
 def _teeth_together(template: GearPair, teeth) -> GearPair:
     """Inverse of :func:`_teeth_apart` inside a core (Gear.teeth then holds a traced float; the
     energy method uses it only in arithmetic)."""
-    if teeth is None:
-        return template
     return GearPair(dataclasses.replace(template.gear1, teeth=teeth[0]),
                     dataclasses.replace(template.gear2, teeth=teeth[1]))
 

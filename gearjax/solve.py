@@ -634,13 +634,11 @@ def _shoot(pm, y, iterations: int):
 
 @eqx.filter_jit
 def _core_fixed(system: DynamicSystem, y0, h, n_tr, n_periods: int, n_pp: int, stride: int,
-                solver, transient_gradient: str, shooting: int = 0, transient: bool | None = None):
+                solver, transient_gradient: str, shooting: int, transient: bool):
     """`n_tr` transient steps: a Python int, or (when the transient's gradient is stopped) an
     integer array, so that runs differing only in transient length share one compilation;
-    `transient` (static) says whether there is one (None: n_tr > 0, n_tr an int)."""
+    `transient` (static) says whether there is one."""
     stop_transient = transient_gradient != "full"
-    if transient is None:
-        transient = n_tr > 0
     term = dfx.ODETerm(vector_field)
 
     if solver is None:
@@ -1216,12 +1214,14 @@ def _uniform_grid(t_s, T, n: int, n_pp: int):
     return t_s + T * jnp.arange(n) / n_pp
 
 
-@functools.partial(jax.jit, static_argnums=1)
 def _pad_grid(t_grid, n_pad: int):
-    """`t_grid` extended to `n_pad` points by repeating its last time."""
+    """`t_grid` extended to `n_pad` points by repeating its last time (numpy when concrete)."""
     n = t_grid.shape[0]
     if n_pad <= n:
         return t_grid
+    if is_concrete(t_grid):
+        t = np.asarray(t_grid)
+        return jnp.asarray(np.concatenate([t, np.full((n_pad - n,), t[-1])]))
     return jnp.concatenate([t_grid, jnp.broadcast_to(t_grid[-1], (n_pad - n,))])
 
 
