@@ -515,7 +515,7 @@ def _warn_not_periodic(resid) -> None:
             f"transient_gradient='periodic': the response is not period-1 at the window start "
             f"(relative one-period residual or distance to the period-1 fixed point {r:.2e} > {PERIODICITY_WARN:g}), so this "
             "gradient is not that of a periodic orbit and cannot be trusted. Lengthen the transient "
-            "(`n_transient`), check the motion type (gearjax.nonlinear.classify_motion: period-n, "
+            "(`n_transient`) or add a Newton step onto the orbit (`shooting=1`, fixed step), check the motion type (gearjax.nonlinear.classify_motion: period-n, "
             "quasi-periodic and chaotic responses have no meaningful gradient), pass `period` = the true "
             "period for a period-n orbit, or use transient_gradient='full' for the derivative of the "
             "finite run.", UserWarning, stacklevel=2)

@@ -12,9 +12,13 @@ Pin-hole errors enter each mesh as a transmission error e_j += n_j·(Δ_A − Δ
 its carrier frame that is −n_j·Δ = V_j[ζ, η]·Δ: the planet's translation columns of the mesh
 row V, so the error basis is read off the assembled model (translational models only).
 
-Runs use ``simulate(method="fixed", transient_gradient="periodic")`` by default: the exact
-gradient of the period-1 steady response (see :mod:`gearjax.solve`), one compilation for every
-design (``steps_per_period`` fixed from the stiffest design inside the bounds).
+Runs use ``simulate(method="fixed", n_transient=20, shooting=1)`` with the default
+``transient_gradient="periodic"``: a short transient, one Newton step of the shooting method onto
+the period-1 orbit (Keller 1977; Seydel 2010 §7.3), so the objective is the steady state's, and
+the exact gradient of that steady response (see :mod:`gearjax.solve`); one compilation for every
+design (``steps_per_period`` fixed from the stiffest design inside the bounds). Without the
+shooting step a 20-period transient left study (a)'s lightly damped stage 2e-4 off its steady
+objective, and every gradient warned that the window was not period-1.
 """
 
 from __future__ import annotations
@@ -39,7 +43,22 @@ __all__ = ["Problem", "PinErrors", "pin_error_basis", "FORWARD_MODE_MAX", "DEFAU
 #: mode (``jax.grad``: cost independent of it, ~3× a forward run) beyond.
 FORWARD_MODE_MAX = 2
 
-DEFAULT_SIMULATE = dict(method="fixed", n_transient=20, n_periods=2, saveat="dense", n_per_period=16)
+DEFAULT_SIMULATE = dict(method="fixed", n_transient=20, shooting=1, n_periods=2, saveat="dense", n_per_period=16)
+
+
+def _merge_simulate(given: Mapping | None) -> dict:
+    """:data:`DEFAULT_SIMULATE` updated with the user's options; the default shooting step is
+    dropped where ``simulate`` has none (adaptive steps, explicit save times, an option object,
+    ``transient_gradient="full"``) unless the user asked for it."""
+    given = dict(given or {})
+    opts = {**DEFAULT_SIMULATE, **given}
+    if "shooting" not in given:
+        applies = (opts.get("method") == "fixed" and isinstance(opts.get("saveat"), str)
+                   and opts.get("transient_gradient", "periodic") != "full"
+                   and "window" not in given and "step" not in given)
+        if not applies:
+            opts.pop("shooting")
+    return opts
 
 
 def pin_error_basis(model, n_planets: int | None = None) -> np.ndarray:
@@ -117,8 +136,9 @@ class Problem:
       floating (the variable is their support).
     - `variables`: :class:`~optim.variables.Variable` s; `objective`: ``objective(model, run)``
       (:mod:`optim.objectives`).
-    - `simulate`: options of :func:`gearjax.solve.simulate` (default :data:`DEFAULT_SIMULATE`;
-      with the fixed method `steps_per_period` is fixed from the stiffest design).
+    - `simulate`: options of :func:`gearjax.solve.simulate`, over :data:`DEFAULT_SIMULATE`
+      (the default shooting step is dropped where it does not apply; give ``shooting=0`` for a
+      plain transient); with the fixed method `steps_per_period` is fixed from the stiffest design.
     - `errors`: :class:`PinErrors` for a robust objective; `spec`: the JSON-able description the
       problem was built from (saved with results so :func:`optim.loop.reproduce` can rebuild it).
     """
@@ -143,8 +163,7 @@ class Problem:
         self.tol_index = next((i for i, v in enumerate(self.variables) if v.quantity == "tolerance"), None)
         if self.tol_index is not None and errors is None:
             raise OptimisationInputError("variable 'pin_error.tolerance' needs `errors=PinErrors(...)`")
-        opts = dict(DEFAULT_SIMULATE)
-        opts.update(simulate or {})
+        opts = _merge_simulate(simulate)
         if opts.get("method") == "fixed" and opts.get("steps_per_period") is None:
             hi = [v.upper if v.quantity in ("radial_stiffness",) else v.start_ for v in self.variables]
             spp = []

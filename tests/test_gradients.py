@@ -22,7 +22,9 @@ from optim import objectives
 from optim.problem import PinErrors, Problem
 from optim.variables import Variable
 
-SIM = dict(method="fixed", n_transient=200, n_periods=2, saveat="dense", n_per_period=8)
+# the problem's default run (a 20-period transient and one shooting step onto the period-1 orbit)
+# with 8 samples per period
+SIM = dict(n_per_period=8)
 
 
 def small_stage(pin_error=20e-6):
@@ -119,30 +121,34 @@ def test_clutch_mu_gradient_matches_fd():
         m, _ = ts.two_speed(p, omega_h=0.6, backlash_law="smooth")
     variables = [Variable("clutch.mu", 0.05, 0.3, start=0.14)]
     prob = Problem(m, variables, objectives.vibration_amplitude("ring.u"),
-                   simulate=dict(method="fixed", n_transient=400, n_periods=2, saveat="dense", n_per_period=8))
+                   simulate=SIM)
     x = [0.14]
     g = prob.physical_gradient(x)[0]
     fd = _fd(prob, x, 0)
+    print(f"clutch.mu: grad {g:.8e}  FD {fd:.8e}  rel {abs(g - fd) / abs(fd):.1e}")
     assert abs(fd) > 0  # μ changes the dynamics (the clutch torque sets the load)
     assert g == pytest.approx(fd, rel=1e-4, abs=0)
 
 
 def test_non_periodic_start_warns(stage):
+    """A one-period transient without the default shooting step is not the periodic orbit."""
     prob = Problem(stage, [Variable("sun.radial_stiffness", 1e6, 1e9, start=5e7),
                            Variable("ring.radial_stiffness", 1e6, 1e9, start=2e8),
                            Variable("carrier.radial_stiffness", 1e6, 1e9, start=1e8)],
-                   objectives.dynamic_lsc(), simulate=dict(SIM, n_transient=1))
+                   objectives.dynamic_lsc(), simulate=dict(SIM, n_transient=1, shooting=0))
     with pytest.warns(UserWarning, match="not period-1"):
         prob.physical_gradient([5e7, 2e8, 1e8])
 
 
 def test_default_gradient_with_shooting_is_the_derivative_of_the_shot_value(stage):
-    """Short transient + one shooting iteration: the periodic-orbit gradient equals the central
-    difference of the same objective (no warning), and the value is that of a long transient."""
+    """The problem's default run, a short transient + one shooting iteration: the periodic-orbit
+    gradient equals the central difference of the same objective (no warning), and the value is
+    that of a long transient."""
     m = _supported(stage)  # sun, ring and carrier on radial bearings
     var = [Variable("carrier.radial_stiffness", 1e6, 1e9, start=1e8)]
-    sim = dict(method="fixed", n_transient=5, n_periods=2, saveat="dense", n_per_period=8, shooting=1)
-    prob = Problem(m, var, objectives.dynamic_lsc(), simulate=sim)
+    prob = Problem(m, var, objectives.dynamic_lsc(), simulate=dict(n_per_period=8))
+    sim = prob.simulate_options
+    assert sim["shooting"] == 1 and sim["n_transient"] == 20  # the defaults
     x = [1e8]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -151,6 +157,6 @@ def test_default_gradient_with_shooting_is_the_derivative_of_the_shot_value(stag
     fd = (prob.physical_value_and_grad([x[0] + h])[0] - prob.physical_value_and_grad([x[0] - h])[0]) / (2 * h)
     assert g[0] == pytest.approx(fd, rel=1e-5, abs=0)
     # the value is the steady state's: a plain 400-period transient (forward run only)
-    long = {**sim, "n_transient": 400, "shooting": 0, "steps_per_period": prob.simulate_options["steps_per_period"]}
+    long = {**sim, "n_transient": 400, "shooting": 0}
     val_l = objectives.dynamic_lsc()(prob.designed(x), lambda mm, check=False: solve.simulate(mm, check=check, **long))
     assert val == pytest.approx(float(val_l), rel=1e-10)

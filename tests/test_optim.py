@@ -169,9 +169,21 @@ def test_multistart_vmap_equals_one_by_one(small):
         assert one.objective < 0.05 * one.initial_objective
 
 
+def test_default_run_takes_a_shooting_step_where_simulate_has_one(small):
+    """The problem's default run ends its transient with one shooting step onto the period-1 orbit;
+    the step is dropped where ``simulate`` has none, unless asked for (then simulate refuses it)."""
+    var = _kvars()
+    assert Problem(small, var, objs.dynamic_lsc()).simulate_options["shooting"] == 1
+    assert Problem(small, var, objs.dynamic_lsc(), simulate=dict(shooting=0)).simulate_options["shooting"] == 0
+    for sim in (dict(method="adaptive"), dict(saveat=[0.5, 0.6]), dict(transient_gradient="full")):
+        assert "shooting" not in Problem(small, var, objs.dynamic_lsc(), simulate=sim).simulate_options, sim
+    asked = Problem(small, var, objs.dynamic_lsc(), simulate=dict(method="adaptive", shooting=1))
+    with pytest.raises(ValueError, match="`shooting` is implemented on the fixed-step path"):
+        asked.value([5e7, 1e8])
+
+
 def test_optimum_resimulates_with_plain_simulate_and_saves(small, tmp_path):
-    sim = dict(method="fixed", n_transient=200, n_periods=2, saveat="dense", n_per_period=8)
-    prob = Problem(small, _kvars(), objs.dynamic_lsc(), simulate=sim)
+    prob = Problem(small, _kvars(), objs.dynamic_lsc(), simulate=dict(n_per_period=8))  # default run
     res = optimise(prob, steps=1, learning_rate=0.3, progress=False)
     again = prob.resimulate([res.values[v.path] for v in prob.variables])
     assert again == pytest.approx(res.objective, abs=1e-6)
