@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -105,37 +106,41 @@ def dynamic(design):
         m0, _ = design.model(*X0, **MODEL)
     sp = solve.fixed_step_count(m0, n_per_period=SIM["n_per_period"])
 
-    def objective(x):
-        m, _ = design.model(x[0], x[1], **MODEL)
+    def objective(m):
         r = solve.simulate(m, steps_per_period=sp, **SIM)
         f = r.mesh_force[:, :3]
         rms = jnp.sqrt(jnp.mean((f - jnp.mean(f, axis=0)) ** 2)) / jnp.mean(f)
         ls = analysis.load_sharing(m, r.mesh_force, definition="instantaneous").smooth_mean
         return rms + ls, r.periodicity_error
 
-    @jax.jit
-    def value_and_grad(x):
-        """Forward mode (two variables), jitted from the shifts on (the builder is jittable); the
-        central differences reuse its primal output, the plain objective, so one program is compiled."""
-        grad, out = jax.jacfwd(lambda xx: (lambda o: (o[0], o))(objective(xx)), has_aux=True)(x)
-        return out, grad
+    # Forward mode in two jitted programs chained at the model: the builder's JVP (jitted from the
+    # shifts on: geometry → energy-method stiffness → model) and the solver's JVP along the model
+    # tangent. The same derivative as one program by the chain rule, compiled in about half the
+    # time (15 s against 28 s); the central differences reuse the primal outputs, so nothing else
+    # is compiled.
+    build = eqx.filter_jit(lambda x, dx: jax.jvp(lambda xx: design.model(xx[0], xx[1], **MODEL)[0], (x,), (dx,)))
+    run = eqx.filter_jit(lambda m, dm: jax.jvp(objective, (m,), (dm,)))
+
+    def value_and_derivative(x, dx):
+        (val, perr), (dval, _) = run(*build(x, dx))
+        return float(val), float(perr), float(dval)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         x0 = jnp.asarray(X0)
-        (val, perr), grad = value_and_grad(x0)
+        basis = jnp.eye(2)
+        val, perr, _ = value_and_derivative(x0, basis[0])
+        grad = [value_and_derivative(x0, e)[2] for e in basis]
         h = 1e-4
-        fd = [(float(value_and_grad(x0 + h * e)[0][0]) - float(value_and_grad(x0 - h * e)[0][0])) / (2 * h)
-              for e in np.eye(2)]
-    return m0, float(val), float(perr), np.asarray(grad), np.asarray(fd)
+        fd = [(value_and_derivative(x0 + h * e, e)[0] - value_and_derivative(x0 - h * e, e)[0]) / (2 * h)
+              for e in basis]
+    return m0, val, perr, np.asarray(grad), np.asarray(fd)
 
 
 @pytest.mark.slow
 def test_model_at_file_shifts_equals_builder_default(design):
     """The profile-shift path (traced phase, carrier of the file geometry), built under ``jax.jit``
     from the shifts, gives the same model as the plain builder at the file's shifts."""
-    import equinox as eqx
-
     from gearjax import multistage
 
     with warnings.catch_warnings():
