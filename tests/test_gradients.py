@@ -131,13 +131,12 @@ def test_clutch_mu_gradient_matches_fd():
 
 
 def test_non_periodic_start_warns(stage):
-    """A one-period transient without the default shooting step is not the periodic orbit."""
-    prob = Problem(stage, [Variable("sun.radial_stiffness", 1e6, 1e9, start=5e7),
-                           Variable("ring.radial_stiffness", 1e6, 1e9, start=2e8),
-                           Variable("carrier.radial_stiffness", 1e6, 1e9, start=1e8)],
+    """A one-period transient without the default shooting step is not the periodic orbit (one
+    variable, forward mode: the warning comes from the periodic-orbit rule both modes go through)."""
+    prob = Problem(stage, [Variable("carrier.radial_stiffness", 1e6, 1e9, start=1e8)],
                    objectives.dynamic_lsc(), simulate=dict(SIM, n_transient=1, shooting=0))
     with pytest.warns(UserWarning, match="not period-1"):
-        prob.physical_gradient([5e7, 2e8, 1e8])
+        prob.physical_gradient([1e8])
 
 
 def test_default_gradient_with_shooting_is_the_derivative_of_the_shot_value(stage):
