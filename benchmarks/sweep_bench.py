@@ -8,7 +8,8 @@ keeps `--periods` (100) Poincaré samples, from the quasi-static equilibrium at 
 Cases, all in one process, repeated `--repeat` times interleaved (medians reported):
 
 1. fixed step, the step rule of ``simulate(method="fixed")`` per frequency
-   (:func:`gearjax.solve.fixed_step_count`, ρh ≤ 1): :func:`gearjax.fast_fixed.fixed_sweep`
+   (:func:`gearjax.solve.fixed_step_count`, ρh ≤ ``--stability``, default 0.5):
+   :func:`gearjax.fast_fixed.fixed_sweep`
    against the numba RK4 ``prange`` loop at the same step counts (compile times apart);
 2. adaptive at the same tolerance: :func:`gearjax.sweep.sweep` (``method="adaptive"``, Tsit5 + PID,
    one vmap) against a ``solve_ivp`` (RK45) loop with the same rtol and the same atol expressed in

@@ -63,7 +63,7 @@ from .dynamics import (
     validate_model,
 )
 from .model import GearTrainModel
-from .solve import DIVERGED, fixed_step_count, mesh_period
+from .solve import DIVERGED, STABILITY_DEFAULT, fixed_step_count, mesh_period
 
 __all__ = ["FastSweepResult", "batch_models", "fixed_sweep"]
 
@@ -426,7 +426,7 @@ def fixed_sweep(
     n_transient: int = 0,
     period=None,
     steps_per_period=None,
-    stability: float = 1.0,
+    stability: float = STABILITY_DEFAULT,
     y0: Any = "static",
     chunk_size: int = 32,
     unroll: int = 2,

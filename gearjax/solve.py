@@ -18,7 +18,7 @@ Methods:
 - ``"implicit"``: Kvaerno5 + PID, for stiff cases (penalty contact, stiff supports; diffrax #610).
 - ``"fixed"``: classical RK4 with a constant step that is a whole fraction of the period,
   T / steps_per_period, with steps_per_period chosen from the spectral radius ρ of the linearised
-  system at peak mesh stiffness so that ρ·h ≤ `stability` (default 1; RK4's stability boundary on
+  system at peak mesh stiffness so that ρ·h ≤ `stability` (default 0.5; RK4's stability boundary on
   the imaginary axis is 2√2 ≈ 2.83, benchmark measurements found that period/64 diverged when this was
   ignored). The steps run in a ``lax.scan`` (no adaptive bookkeeping, no lock-step waste under
   ``vmap``): by default a written-out classical RK4 (the :class:`RK4` tableau; 2× faster per step
@@ -60,8 +60,12 @@ one shooting step reach it to rounding, in half the time).
 
 Fixed-step accuracy. The fixed RK4 step is chosen so that ρ·h ≤ `stability`. RK4's local phase
 error on a mode of rate ω is ≈ (ωh)⁵/120 per step (Hairer, Nørsett & Wanner, "Solving Ordinary
-Differential Equations I", 2nd ed. 1993, §IV.2 stability function R(z) = Σ_{k≤4} z^k/k!), so the
-default 1 keeps the fastest mode within ~1 % per step; values above :data:`STABILITY_ACCURATE` (1)
+Differential Equations I", 2nd ed. 1993, §IV.2 stability function R(z) = Σ_{k≤4} z^k/k!), and
+the global error of the samples falls like h⁴. The default :data:`STABILITY_DEFAULT` (0.5) keeps
+the fastest mode within ~3e-4 per step; measured against adaptive runs at rtol 1e-10, the Poincaré
+samples of a backlash stage (N = 4, 1500–4800 Hz mesh frequency, 200 + 100 periods) were within
+1.6e-5 relative at ρ·h ≤ 0.5 but 2.7e-4 at ρ·h ≤ 1, and a dynamic load-sharing coefficient of the
+sugar-mill reducer's stage I within 7e-6 against 7e-5. Values above :data:`STABILITY_ACCURATE` (1)
 warn, and values beyond RK4's stability boundary on the imaginary axis, 2√2 ≈ 2.83, are refused
 (a run that does not diverge there is still wrong: measured 12 % on a dynamic load-sharing
 coefficient at ρ·h = 10).
@@ -103,7 +107,8 @@ from .dynamics import (
 from .model import GearTrainModel
 
 __all__ = ["RK4", "SimulationResult", "simulate", "SteadyWindow", "FixedSteps", "Adaptive", "fixed_step_count",
-           "mesh_period", "STATUS", "PERIODICITY_WARN", "STABILITY_ACCURATE", "STABILITY_MAX"]
+           "mesh_period", "STATUS", "PERIODICITY_WARN", "STABILITY_ACCURATE", "STABILITY_DEFAULT",
+           "STABILITY_MAX"]
 
 STATUS = {0: "ok", 1: "max_steps reached", 2: "non-finite state", 3: "solver failure"}
 
@@ -121,6 +126,9 @@ PERIODICITY_WARN = 1e-4
 #: ρ·h bound of the fixed RK4 step up to which the step is accurate (module docstring); above it
 #: :func:`simulate` and :func:`fixed_step_count` warn.
 STABILITY_ACCURATE = 1.0
+
+#: Default ρ·h bound of the fixed RK4 step (module docstring, "Fixed-step accuracy").
+STABILITY_DEFAULT = 0.5
 
 #: RK4's stability boundary on the imaginary axis, 2√2: a larger ρ·h bound is refused.
 STABILITY_MAX = 2.0 * math.sqrt(2.0)
@@ -228,7 +236,7 @@ def fixed_step_count(
     model: GearTrainModel,
     period: float | None = None,
     *,
-    stability: float = 1.0,
+    stability: float = STABILITY_DEFAULT,
     n_per_period: int = 1,
     min_steps: int = 16,
 ) -> int:
@@ -260,7 +268,7 @@ def _check_stability(stability) -> None:
         raise ValueError(
             f"`stability` (ρ·h bound of the fixed RK4 step) must be in (0, {STABILITY_MAX:.3f}] (RK4's "
             f"stability boundary 2√2); got {st:g}. A larger step is unstable or, if it does not diverge, "
-            f"inaccurate (12 % off at 10). Use ≤ {STABILITY_ACCURATE:g} (default) for accurate results.")
+            f"inaccurate (12 % off at 10). Use ≤ {STABILITY_ACCURATE:g} (default {STABILITY_DEFAULT:g}) for accurate results.")
     if st > STABILITY_ACCURATE:
         warnings.warn(
             f"`stability` = {st:g} > {STABILITY_ACCURATE:g}: the fixed RK4 step is past its accuracy bound "
@@ -435,7 +443,7 @@ class FixedSteps(eqx.Module):
 
     - `steps_per_period` (int ≥ 1, a multiple of the window's samples per period): default
       :func:`fixed_step_count` (needs a concrete model), the smallest count with ρ·h ≤ `stability`.
-    - `stability` (in (0, 2√2], default 1): the ρ·h bound, ρ the fastest linearised rate
+    - `stability` (in (0, 2√2], default :data:`STABILITY_DEFAULT`, 0.5): the ρ·h bound, ρ the fastest linearised rate
       [scaled 1/τ] at peak mesh stiffness; above :data:`STABILITY_ACCURATE` (1) it warns, beyond
       RK4's boundary :data:`STABILITY_MAX` it is refused (module docstring, "Fixed-step accuracy").
       Unused when `steps_per_period` is given.
@@ -450,7 +458,7 @@ class FixedSteps(eqx.Module):
     """
 
     steps_per_period: int | None = eqx.field(static=True, default=None)
-    stability: float = 1.0
+    stability: float = STABILITY_DEFAULT
     solver: dfx.AbstractSolver | None = None
     max_steps: int | None = eqx.field(static=True, default=None)
     adjoint: str | dfx.AbstractAdjoint = eqx.field(static=True, default="recursive")
@@ -906,7 +914,7 @@ def simulate(
     max_steps: int | None = _Default(None),
     dt0: float | None = _Default(None),
     steps_per_period: int | None = _Default(None),
-    stability: float = _Default(1.0),
+    stability: float = _Default(STABILITY_DEFAULT),
     adjoint: str | dfx.AbstractAdjoint = _Default("recursive"),
     transient_gradient: str = _Default("periodic"),
     shooting: int = _Default(0),

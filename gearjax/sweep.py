@@ -91,7 +91,7 @@ from jaxtyping import Array
 
 from .dynamics import is_concrete
 from .model import GearTrainModel
-from .solve import STATUS, _default_max_steps, fixed_step_count, mesh_period, simulate
+from .solve import STABILITY_DEFAULT, STATUS, _default_max_steps, fixed_step_count, mesh_period, simulate
 
 __all__ = ["SweepResult", "sweep", "continuation", "grid_step_count", "sweep_mesh"]
 
@@ -478,7 +478,7 @@ def _step_counts(model, where, values, lanes, periods, kw, step_grid) -> np.ndar
         return np.full(S, int(kw["steps_per_period"]), dtype=int)
     saveat = kw.get("saveat", "poincare")
     n_pp = 1 if saveat == "poincare" else int(kw.get("n_per_period", 32))
-    stability = kw.get("stability", 1.0)
+    stability = kw.get("stability", STABILITY_DEFAULT)
     out = np.empty(S, dtype=int)
     for i in range(S):
         mi = _lane_model(model, where, lanes, i)
@@ -619,7 +619,7 @@ def _fast(model, where, v, lanes, periods, kw, *, chunk_size, progress) -> Sweep
         raise ValueError(f"method='fast' needs `n_transient` as a whole number of periods ≥ 0; got {n_tr!r}.")
     t0 = time.perf_counter()
     r = fixed_sweep(models, n_periods=int(kw["n_periods"]), n_transient=int(n_tr), period=periods,
-                    steps_per_period=kw.get("steps_per_period"), stability=kw.get("stability", 1.0), y0=y0,
+                    steps_per_period=kw.get("steps_per_period"), stability=kw.get("stability", STABILITY_DEFAULT), y0=y0,
                     chunk_size=chunk_size or 32, threads=max(1, min(os.cpu_count() or 1, -(-S // (chunk_size or 32)))))
     stacked = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
     force = _lane_mesh_forces(stacked, r.ts, r.q, r.qdot)

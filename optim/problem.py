@@ -169,7 +169,7 @@ class Problem:
             spp = []
             for m in self.models:
                 stiff = apply_values(m, self.variables, self.edits, [jnp.asarray(x) for x in hi])
-                spp.append(solve.fixed_step_count(stiff, opts.get("period"), stability=opts.get("stability", 1.0),
+                spp.append(solve.fixed_step_count(stiff, opts.get("period"), stability=opts.get("stability", solve.STABILITY_DEFAULT),
                                                   n_per_period=1 if opts.get("saveat") == "poincare"
                                                   else int(opts.get("n_per_period", 16))))
             opts["steps_per_period"] = int(max(spp))

@@ -23,7 +23,7 @@ from gearjax.cli import sweep as cs  # noqa: E402
 SPEEDS = (1000.0, 1020.0, 1040.0)
 RANGE = "1000:1040:3"
 BASE = ["--preset", "ngw3-sugar-mill", "--stage", "I", "--speed-rpm", RANGE, "--periods", "6",
-        "--transient", "600", "--samples", "4", "--quiet"]
+        "--transient", "600", "--samples", "4", "--stability", "1", "--quiet"]
 
 
 def _build(v):

@@ -45,7 +45,7 @@ def pair():
 
 
 def test_sweep_equals_loop_buckets_and_chunks(pair):
-    vals = np.array([2.0, 1.0, 2.5]) * F0  # fixed_step_count: 16, 25, 16 → two buckets
+    vals = np.array([4.0, 1.0, 5.0]) * F0  # fixed_step_count: 16, 49, 16 → two buckets
     res = sweep(pair, freq, vals, progress=False, step_grid=None, **COMMON)
     assert isinstance(res, SweepResult) and res.failed.size == 0 and np.all(np.asarray(res.status) == 0)
     assert res.q.shape == (3, 4, 2) and res.poincare("mesh_force").shape == (3, 4)
@@ -165,11 +165,11 @@ def test_step_grid_rounds_up_and_merges_buckets(pair):
         assert s <= g < 2 ** 0.25 * s + 1 and any(math.ceil(2 ** (k / 4) - 1e-9) == g for k in range(40))
     with pytest.raises(ValueError, match="step_grid"):
         grid_step_count(20, 0)
-    vals = np.array([1.3, 1.25, 1.2]) * F0  # exact counts 19, 20, 21 → grid 20, 20, 23
+    vals = np.array([1.3, 1.25, 1.2]) * F0  # exact counts 38, 39, 41 → grid 39, 39, 46
     exact = [fixed_step_count(eqx.tree_at(freq, pair, jnp.array([f]))) for f in vals]
-    assert exact == [19, 20, 21]
+    assert exact == [38, 39, 41]
     res = sweep(pair, freq, vals, progress=False, **COMMON)
-    assert np.asarray(res.steps_per_period).tolist() == [20, 20, 23]
+    assert np.asarray(res.steps_per_period).tolist() == [39, 39, 46]
     for i, f in enumerate(vals):
         ri = simulate(eqx.tree_at(freq, pair, jnp.array([f])), method="fixed",
                       steps_per_period=int(res.steps_per_period[i]), **COMMON)

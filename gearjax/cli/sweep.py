@@ -600,7 +600,8 @@ def _common_args(p, *, periods: int, transient: int):
     p.add_argument("--method", choices=["fixed", "fast", "adaptive"], default="fixed",
                    help="fixed-step RK4, lanes bucketed by step count (default); fast: the same RK4 through the "
                         "batch kernel at exact step counts (bifurcation only; meshes and loads only); or adaptive Tsit5")
-    p.add_argument("--stability", type=float, default=1.0, help="fixed step: bound on ρ·h (default 1)")
+    p.add_argument("--stability", type=float, default=0.5,  # gearjax.solve.STABILITY_DEFAULT
+                   help="fixed step: bound on ρ·h (default 0.5)")
     p.add_argument("--chunk", type=int, help="at most this many values per compiled call (memory)")
     p.add_argument("--devices", help="shard the values over 'all' devices or the first K (default one device)")
     add_output_args(p, out_required=True)
