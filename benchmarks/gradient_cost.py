@@ -39,7 +39,7 @@ sys.path.insert(0, str(ROOT))
 from gearjax import analysis, solve  # noqa: E402
 
 
-def build(transient: int, tg: str, shooting: int = 0):
+def build(transient: int, tg: str, shooting: int):
     from test_gradients import small_stage
 
     base = small_stage()

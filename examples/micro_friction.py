@@ -207,7 +207,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--periods", type=int, default=5, help="kept stage-I mesh periods (default 5 = one stage-II period)")
     parser.add_argument("--transient", type=int, default=20, help="discarded stage-I mesh periods")
     parser.add_argument("--n-per-period", type=int, default=64, help="saved samples per stage-I mesh period")
-    parser.add_argument("--stability", type=float, default=0.5, help="ρ·h bound of the fixed RK4 step (default 0.5)")
+    parser.add_argument("--stability", type=float, default=solve.STABILITY_DEFAULT,
+                        help=f"ρ·h bound of the fixed RK4 step (default {solve.STABILITY_DEFAULT:g})")
     args = parser.parse_args(argv)
     if args.periods < 2 or args.transient < 0:
         parser.error("need --periods ≥ 2 and --transient ≥ 0")

@@ -129,8 +129,9 @@ def dynamic(design):
         warnings.simplefilter("ignore")
         x0 = jnp.asarray(X0)
         basis = jnp.eye(2)
-        val, perr, _ = value_and_derivative(x0, basis[0])
-        grad = [value_and_derivative(x0, e)[2] for e in basis]
+        at_x0 = [value_and_derivative(x0, e) for e in basis]
+        val, perr = at_x0[0][:2]
+        grad = [d for _, _, d in at_x0]
         h = 1e-4
         fd = [(value_and_derivative(x0 + h * e, e)[0] - value_and_derivative(x0 - h * e, e)[0]) / (2 * h)
               for e in basis]

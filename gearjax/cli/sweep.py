@@ -265,6 +265,10 @@ def _where(idx):
 
 # ------------------------------------------------------------------------------------ running
 def _common_checks(args):
+    if args.stability is None:  # resolved here, not at parser set-up: `--help` does not import jax
+        from gearjax.solve import STABILITY_DEFAULT
+
+        args.stability = STABILITY_DEFAULT
     if args.periods < 1 or args.transient < 0:
         raise UserError("`--periods` must be ≥ 1 and `--transient` ≥ 0")
     if not (args.stability > 0 and math.isfinite(args.stability)):
@@ -600,8 +604,8 @@ def _common_args(p, *, periods: int, transient: int):
     p.add_argument("--method", choices=["fixed", "fast", "adaptive"], default="fixed",
                    help="fixed-step RK4, lanes bucketed by step count (default); fast: the same RK4 through the "
                         "batch kernel at exact step counts (bifurcation only; meshes and loads only); or adaptive Tsit5")
-    p.add_argument("--stability", type=float, default=0.5,  # gearjax.solve.STABILITY_DEFAULT
-                   help="fixed step: bound on ρ·h (default 0.5)")
+    p.add_argument("--stability", type=float,
+                   help="fixed step: bound on ρ·h (default gearjax.solve.STABILITY_DEFAULT, 0.5)")
     p.add_argument("--chunk", type=int, help="at most this many values per compiled call (memory)")
     p.add_argument("--devices", help="shard the values over 'all' devices or the first K (default one device)")
     add_output_args(p, out_required=True)
