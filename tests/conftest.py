@@ -8,6 +8,13 @@
   compilation, and many programs (the same model's solver in several modules, the same small eager
   ops) would otherwise be compiled once per worker. Set ``GEARJAX_TEST_COMPILATION_CACHE=0`` to
   turn it off.
+- XLA compiles the tests' programs with LLVM's optimisation level 0
+  (``--xla_backend_optimization_level=0``): the suite's compiled programs are small and short-lived,
+  so optimising them costs more than it saves (the whole suite uses about a fifth less CPU time).
+  The results differ from the default level only by round-off (measured: 3e-15 relative on fixed-
+  step runs and gradients; an adaptive run of the clutch train 4e-9, through its step controller);
+  tests assert against tolerances far above that, and must pass at both levels. Set
+  ``GEARJAX_TEST_XLA_OPT=default`` to compile as a user's program is compiled.
 """
 
 from __future__ import annotations
@@ -34,6 +41,10 @@ LONG_MODULES = (
 )
 
 _CACHE_ENV = "GEARJAX_TEST_JAX_CACHE_DIR"
+
+# before JAX starts its CPU backend (it reads XLA_FLAGS then); xdist workers import this file too
+if os.environ.get("GEARJAX_TEST_XLA_OPT", "0") != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
 
 
 def pytest_configure(config):
