@@ -110,6 +110,20 @@ class PinErrors:
         return dataclasses.asdict(self)
 
 
+def _value_grad_hessian(f: Callable) -> Callable:
+    """x → (f, ∇f, symmetrised ∇²f): forward over reverse mode, one reverse pass per Hessian column."""
+
+    def vgh(x):
+        def grad_aux(xx):
+            val, g = jax.value_and_grad(f)(xx)
+            return g, (val, g)
+
+        h, (val, g) = jax.jacfwd(grad_aux, has_aux=True)(x)
+        return val, g, 0.5 * (h + h.T)
+
+    return vgh
+
+
 def _value_and_derivative(f: Callable, mode: str) -> Callable:
     """x → (f(x), ∂f/∂x) by forward mode (``jacfwd``, the value riding along as aux: one trace of
     the solver) or reverse mode (``value_and_grad``)."""
@@ -239,16 +253,21 @@ class Problem:
         reverse mode through the solver (exact to second order with the default periodic-orbit
         rule; for Newton-type methods). Costs about 2x a forward run for two variables."""
         if "hessian" not in self._vg:
-            def vgh(z):
-                def grad_aux(zz):
-                    val, g = jax.value_and_grad(self.loss)(zz)
-                    return g, (val, g)
-
-                h, (val, g) = jax.jacfwd(grad_aux, has_aux=True)(z)
-                return val, g, 0.5 * (h + h.T)
-
-            self._vg["hessian"] = eqx.filter_jit(vgh)
+            self._vg["hessian"] = eqx.filter_jit(_value_grad_hessian(self.loss))
         return self._vg["hessian"]
+
+    def from_fractions(self, u) -> jax.Array:
+        """Physical values at fractions `u` ∈ [0, 1]ⁿ of the bounds (:meth:`Variable.from_fraction`)."""
+        return jnp.stack([v.from_fraction(u[i]) for i, v in enumerate(self.variables)])
+
+    def fraction_value_grad_hessian(self):
+        """jitted u → (objective, gradient, Hessian) in the box coordinates u ∈ [0, 1]ⁿ (fraction of
+        each variable's bounds along its scale), forward over reverse mode: for
+        :func:`optim.newton.projected_newton`, which holds bounds by projection, not by a sigmoid."""
+        if "fraction-hessian" not in self._vg:
+            self._vg["fraction-hessian"] = eqx.filter_jit(
+                _value_grad_hessian(lambda u: self.value(list(self.from_fractions(u)))))
+        return self._vg["fraction-hessian"]
 
     def physical_value_and_grad(self, values, mode: str | None = None) -> tuple[float, np.ndarray]:
         """(objective, ∂objective/∂value) at physical `values`, through one jitted program per mode

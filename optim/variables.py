@@ -122,9 +122,25 @@ class Variable:
         return jax.nn.sigmoid(z)
 
     def to_physical(self, z):
+        return self.from_fraction(self.fraction(z))
+
+    def from_fraction(self, u):
+        """Value at fraction `u` ∈ [0, 1] of the bounds along the variable's scale (traceable):
+        the box-constrained coordinates of :mod:`optim.newton`, which reach the bounds exactly."""
         a, b = self._ends()
-        x = a + (b - a) * self.fraction(z)
+        x = a + (b - a) * u
         return jnp.exp(x) if self.scale_ == "log" else x
+
+    def to_fraction(self, value: float | None = None) -> float:
+        """Inverse of :meth:`from_fraction`; `value` (default the start) must lie in the closed bounds."""
+        v = self.start_ if value is None else float(value)
+        if not (float(self.lower) <= v <= float(self.upper)):
+            raise OptimisationInputError(
+                f"variable {self.path!r}: value {v:g} must lie inside its bounds "
+                f"[{float(self.lower):g}, {float(self.upper):g}]")
+        a, b = self._ends()
+        x = math.log(v) if self.scale_ == "log" else v
+        return min(1.0, max(0.0, (x - a) / (b - a)))
 
     def to_unconstrained(self, value: float | None = None) -> float:
         v = self.start_ if value is None else float(value)
