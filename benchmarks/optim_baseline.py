@@ -9,7 +9,15 @@ Methods, all on the same unconstrained variables (log-sigmoid of the bounds) fro
 - BFGS (Nocedal & Wright 2006, Alg. 6.1; scipy driver) on gearjax's exact gradient;
 - Newton-CG and the trust-region Newton–Lanczos method ``trust-krylov`` (Nocedal & Wright 2006,
   Alg. 7.1 and §7.1; Gould, Lucidi, Roma & Toint 1999) on gearjax's exact gradient and Hessian
-  through the solver (:meth:`optim.problem.Problem.value_grad_hessian`).
+  through the solver (:meth:`optim.problem.Problem.value_grad_hessian`);
+- projected Newton in the bounds (:func:`optim.newton.projected_newton`; Bertsekas 1982) on the
+  exact gradient and Hessian in the box coordinates (each variable's fraction of its log range,
+  the same start), which reaches an optimum on a bound exactly.
+
+Multi-start: the study's start, then the random starts, each method run to its own convergence
+from each, one start after the other, counted cumulatively until the best objective so far is
+within δ of the best any method found from any start (a global search from the same starts in
+the same order).
 
 Counted: simulations = runs of the solver, each with whatever derivatives the method asks for, and
 forward-run equivalents (each run weighted by its measured cost relative to a forward run).
@@ -82,6 +90,12 @@ def runs_from(problem, z0, adam_steps: int, adam_lr: float):
 
     for method, opts in (("Newton-CG", {"xtol": 1e-12}), ("trust-krylov", {"gtol": 1e-12})):
         traces[f"{method} (exact Hessian)"] = hessian_method_trace(vgh, z0, method, opts)
+
+    from optim.newton import projected_newton
+
+    u0 = 1.0 / (1.0 + np.exp(-np.asarray(z0, float)))  # the same start: fraction = sigmoid(z)
+    res = projected_newton(problem.fraction_value_grad_hessian(), u0)
+    traces["projected Newton in the bounds (exact Hessian)"] = [h["objective"] for h in res.history]
     return traces
 
 
@@ -150,7 +164,8 @@ def main(argv=None):
     weight = {"Nelder–Mead": 1.0, "Adam": cost["value_grad_s"] / cost["forward_s"],
               "BFGS": cost["value_grad_s"] / cost["forward_s"],
               "Newton-CG": cost["value_grad_hessian_s"] / cost["forward_s"],
-              "trust-krylov": cost["value_grad_hessian_s"] / cost["forward_s"]}
+              "trust-krylov": cost["value_grad_hessian_s"] / cost["forward_s"],
+              "projected Newton": cost["value_grad_hessian_s"] / cost["forward_s"]}
 
     def w(name):
         return next(v for k, v in weight.items() if name.startswith(k))
@@ -171,15 +186,41 @@ def main(argv=None):
         phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
         starts.append(np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)]))
     multi = []
+    all_traces = [traces]
     for zs in starts:
         tr = runs_from(problem, zs, a.adam_steps, a.adam_lr)
+        all_traces.append(tr)
         b = min(tr["Nelder–Mead"])
         multi.append({"start_z": zs.tolist(), "nm_best": b,
                       "runs_to_nm_best_1e-8": {k: reach(v, b + 1e-8) for k, v in tr.items()},
-                      "best": {k: min(v) for k, v in tr.items()}})
+                      "best": {k: min(v) for k, v in tr.items()}, "traces": tr})
+    global_best = min(min(v) for tr in all_traces for v in tr.values())
+    multistart = {}
+    orders = np.random.default_rng(1)
+    perms = [orders.permutation(len(all_traces)) for _ in range(2000)] if multi else []
+
+    def order_counts(name, level):  # cumulative runs to `level` over random orders of the starts
+        return np.array([reach([v for i in perm for v in all_traces[i][name]], level) or np.inf for perm in perms])
+
+    for name in traces:
+        chained = [v for tr in all_traces for v in tr[name]]
+        multistart[name] = {"runs": len(chained), "best": min(chained),
+                            "runs_to_within": {str(d): reach(chained, global_best + d) for d in DELTAS[:3]}}
+    nm_orders = {str(d): order_counts("Nelder–Mead", global_best + d) for d in DELTAS[:3]} if multi else {}
+    for name in traces:
+        if not multi or name == "Nelder–Mead":
+            continue
+        stats = {}
+        for d in map(str, DELTAS[:3]):
+            counts = order_counts(name, global_best + float(d))
+            ratio = nm_orders[d] / counts
+            stats[d] = None if not np.isfinite(np.median(counts)) else {
+                "median_runs": float(np.median(counts)), "median_ratio": float(np.median(ratio)),
+                "p10_ratio": float(np.percentile(ratio, 10))}
+        multistart[name]["random_orders"] = stats
 
     doc = {"machine": platform.machine(), "jax": jax.__version__, "cost": cost, "nm_best": best_nm, "study_start": rows,
-           "random_starts": multi, "wall_s": wall_main}
+           "random_starts": multi, "global_best": global_best, "multistart": multistart, "wall_s": wall_main}
     (ROOT / "benchmarks" / "optim_baseline.json").write_text(json.dumps(doc, indent=1))
 
     lines = ["", "## Gradient-based vs gradient-free on study (a) (`python benchmarks/optim_baseline.py`, CPU)", "",
@@ -216,6 +257,30 @@ def main(argv=None):
                 n = m["runs_to_nm_best_1e-8"][k]
                 cells.append("–" if n is None else str(n))
             lines.append(f"| ({m['start_z'][0]:.2f}, {m['start_z'][1]:.2f}) | {m['nm_best']:.6f} | " + " | ".join(cells) + " |")
+        nm_ms = multistart["Nelder–Mead"]["runs_to_within"]
+        lines += ["", f"Multi-start: the study's start, then the {len(multi)} random starts in that order, each method "
+                  f"to its own convergence from each; cumulative runs until within δ of the best objective any "
+                  f"method found from any start ({global_best:.10f}); ratio = Nelder–Mead's runs / the method's:",
+                  "", "| method | runs made | best objective | " + " | ".join(f"δ = {d:g}" for d in DELTAS[:3]) + " |",
+                  "|---|---|---|" + "---|" * 3]
+        for name, m in multistart.items():
+            cells = []
+            for d in map(str, DELTAS[:3]):
+                n = m["runs_to_within"][d]
+                cells.append("not reached" if n is None else
+                             f"{n} ({nm_ms[d] / n:.1f}×)" if nm_ms[d] and name != "Nelder–Mead" else f"{n}")
+            lines.append(f"| {name} | {m['runs']} | {m['best']:.10f} | " + " | ".join(cells) + " |")
+        lines += ["", "The same over 2000 random orders of the nine starts (numpy default_rng(1)), the two methods "
+                  "taking the starts in the same order: median runs of the method, and the median and 10th "
+                  "percentile over the orders of the ratio Nelder–Mead's runs / the method's:", "",
+                  "| method | " + " | ".join(f"δ = {d:g}" for d in DELTAS[:3]) + " |", "|---|" + "---|" * 3]
+        for name, m in multistart.items():
+            if "random_orders" not in m:
+                continue
+            cells = ["not reached" if m["random_orders"][d] is None else
+                     "{median_runs:g} runs, ratio {median_ratio:.1f}× (p10 {p10_ratio:.1f}×)".format(**m["random_orders"][d])
+                     for d in map(str, DELTAS[:3])]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     append_results(lines)
 
 

@@ -15,6 +15,12 @@ unconstrained variables and from the same start as the other methods.
   (log-uniform in the bounds, numpy ``default_rng(0)``), each run to its own convergence, one after
   the other; its runs are counted cumulatively over the starts (a global search with local
   gradient methods).
+- box-constrained projected Newton (:func:`optim.newton.projected_newton`, Bertsekas 1982) on the
+  exact gradient and Hessian in the bounded coordinates (fraction of each variable's log range),
+  which reaches an optimum on a bound exactly where the sigmoid variables only approach it: from
+  the study's start, and multi-start over the same starts in the same order. Because a multi-start
+  count depends on the order of the starts, it is also reported as the median and the 90th
+  percentile over 2000 random orders of the same nine starts.
 
 Counted: solver runs (one per objective evaluation for CMA-ES; one per new point, with gradient and
 Hessian, for trust-krylov). Reported per CMA-ES run: its best, the runs it needed to come within δ
@@ -86,6 +92,33 @@ def main(argv=None):
     for _ in range(a.starts):
         phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
         multi += trust_krylov_trace(vgh, np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)]))
+    from optim.newton import projected_newton
+
+    fvgh = problem.fraction_value_grad_hessian()
+    rng = np.random.default_rng(0)
+    box_starts = [np.array([v.to_fraction() for v in problem.variables])]
+    for _ in range(a.starts):
+        phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
+        box_starts.append(np.array([v.to_fraction(x) for v, x in zip(problem.variables, phys)]))
+    pn_traces = []
+    for u0 in box_starts:
+        res = projected_newton(fvgh, u0)
+        pn_traces.append([h["objective"] for h in res.history])
+        print(f"projected Newton from {np.round(u0, 3)}: {res.runs} runs, {res.objective:.10f}, {res.stopped}",
+              flush=True)
+    pn = pn_traces[0]
+    pn_multi = [v for tr in pn_traces for v in tr]
+    orders = np.random.default_rng(1)
+    perms = [orders.permutation(len(pn_traces)) for _ in range(2000)]
+
+    def order_stats(level):
+        counts = []
+        for perm in perms:
+            n = reach([v for i in perm for v in pn_traces[i]], level)
+            counts.append(np.inf if n is None else n)
+        med, p90 = np.percentile(counts, [50, 90])
+        return None if not np.isfinite(med) else (float(med), float(p90))
+
     runs = []
     for r in range(1, a.repeats + 1):
         tr, why = cmaes_trace(loss, z0, a.sigma0, r, a.max_evals)
@@ -93,14 +126,20 @@ def main(argv=None):
         cm = {str(d): reach(tr, best + d) for d in DELTAS}
         tkr = {str(d): reach(tk, best + d) for d in DELTAS}
         msr = {str(d): reach(multi, best + d) for d in DELTAS}
+        pnr = {str(d): reach(pn, best + d) for d in DELTAS}
+        pnm = {str(d): reach(pn_multi, best + d) for d in DELTAS}
+        pno = {str(d): order_stats(best + d) for d in DELTAS}
         runs.append({"rng": r, "evaluations": len(tr), "best": best, "stop": {k: str(v) for k, v in why.items()},
                      "cmaes_runs_to_within": cm, "trust_krylov_runs_to_within": tkr,
-                     "multistart_trust_krylov_runs_to_within": msr})
+                     "multistart_trust_krylov_runs_to_within": msr, "projected_newton_runs_to_within": pnr,
+                     "multistart_projected_newton_runs_to_within": pnm,
+                     "multistart_projected_newton_random_orders_median_p90": pno})
         print(f"CMA-ES run {r}: {len(tr)} evaluations, best {best:.10f}, within δ: {cm}; trust-krylov: {tkr}",
               flush=True)
 
     doc = {"machine": platform.machine(), "jax": jax.__version__, "sigma0": a.sigma0, "trust_krylov_trace": tk,
-           "trust_krylov_best": min(tk), "multistart_trace": multi, "multistart_best": min(multi), "cmaes": runs}
+           "trust_krylov_best": min(tk), "multistart_trace": multi, "multistart_best": min(multi),
+           "box_starts": [u.tolist() for u in box_starts], "projected_newton_traces": pn_traces, "cmaes": runs}
     (ROOT / "benchmarks" / "optim_cmaes.json").write_text(json.dumps(doc, indent=1))
 
     def cell(n_cma, n_tk):
@@ -108,6 +147,8 @@ def main(argv=None):
             return "–"
         if n_tk is None:
             return f"{n_cma} / not reached"
+        if isinstance(n_tk, (tuple, list)):  # (median, 90th percentile) over orders of the starts
+            return f"{n_cma} / {n_tk[0]:g} ({n_cma / n_tk[0]:.1f}×), p90 {n_tk[1]:g} ({n_cma / n_tk[1]:.1f}×)"
         return f"{n_cma} / {n_tk} ({n_cma / n_tk:.1f}×)"
 
     lines = ["", "## CMA-ES as the gradient-free baseline on study (a) (`python benchmarks/optim_cmaes.py`, CPU)", "",
@@ -115,7 +156,10 @@ def main(argv=None):
              f"tolx 1e-9) from the study's start, {a.repeats} runs with random-generator values 1…{a.repeats}; "
              f"trust-region Newton on the exact Hessian from the same start (its best {min(tk):.10f} in "
              f"{len(tk)} runs) and, from that start and then {a.starts} random starts one after the other, "
-             f"multi-start trust-krylov (best {min(multi):.10f} in {len(multi)} runs). Cells: solver runs "
+             f"multi-start trust-krylov (best {min(multi):.10f} in {len(multi)} runs); projected Newton in the "
+             f"bounds from the study's start (best {min(pn):.10f} in {len(pn)} runs) and multi-start over the same "
+             f"starts (best {min(pn_multi):.10f} in {len(pn_multi)} runs; also the median and 90th percentile "
+             "over 2000 random orders of the starts). Cells: solver runs "
              "CMA-ES / the gradient method need to come within δ of that CMA-ES run's best (ratio CMA-ES / "
              "gradient method; 'not reached': it ends in another basin):", "",
              "| CMA-ES run | evaluations | best objective | gradient method | "
@@ -123,7 +167,11 @@ def main(argv=None):
              "|---|---|---|---|" + "---|" * len(DELTAS)]
     for r in runs:
         for label, key in (("trust-krylov, study start", "trust_krylov_runs_to_within"),
-                           ("multi-start trust-krylov", "multistart_trust_krylov_runs_to_within")):
+                           ("multi-start trust-krylov", "multistart_trust_krylov_runs_to_within"),
+                           ("projected Newton, study start", "projected_newton_runs_to_within"),
+                           ("multi-start projected Newton", "multistart_projected_newton_runs_to_within"),
+                           ("multi-start projected Newton, random orders (median)",
+                            "multistart_projected_newton_random_orders_median_p90")):
             cells = [cell(r["cmaes_runs_to_within"][str(d)], r[key][str(d)]) for d in DELTAS]
             lines.append(f"| {r['rng']} | {r['evaluations']} | {r['best']:.10f} | {label} | " + " | ".join(cells) + " |")
     append_results(lines)

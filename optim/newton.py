@@ -130,10 +130,12 @@ def projected_newton(vgh: Callable, x0, *, lower=0.0, upper=1.0, gtol: float = 1
     return NewtonResult(x=x, objective=f, runs=len(history), history=history, stopped=stopped, active=active_end)
 
 
-def box_newton(problem, start: Sequence[float] | None = None, *, progress: bool = False, **options) -> dict:
+def box_newton(problem, start: Sequence[float] | None = None, *, progress: bool = True, **options) -> dict:
     """:func:`projected_newton` on `problem`'s variables in their bounds (fractions along each
-    variable's scale), from physical `start` (default each variable's start). Returns the
-    :class:`NewtonResult` with the physical optimum (`values`), and the variables at a bound."""
+    variable's scale), from physical `start` (default each variable's start), printing a line per
+    run if `progress`. Returns a dict: ``result`` (the :class:`NewtonResult`), ``values`` (the
+    physical optimum by variable path), ``objective``, ``runs``, ``at_bounds`` (path → "lower" |
+    "upper" for variables held at a bound) and ``stopped``."""
     variables = problem.variables
     if start is not None and len(start) != len(variables):
         raise OptimisationInputError(f"box_newton: start has {len(start)} values for {len(variables)} variables")
