@@ -251,7 +251,8 @@ class Problem:
     def value_grad_hessian(self):
         """jitted z → (objective, gradient, Hessian) in the unconstrained variables: forward over
         reverse mode through the solver (exact to second order with the default periodic-orbit
-        rule; for Newton-type methods). Costs about 2x a forward run for two variables."""
+        rule; for Newton-type methods). Costs about 3 forward runs for two variables (2.7–3.3×
+        measured on study (a), benchmarks/RESULTS_optim.md)."""
         if "hessian" not in self._vg:
             self._vg["hessian"] = eqx.filter_jit(_value_grad_hessian(self.loss))
         return self._vg["hessian"]
