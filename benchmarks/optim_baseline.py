@@ -62,6 +62,7 @@ def runs_from(problem, z0, adam_steps: int, adam_lr: float):
     from scipy.optimize import minimize
 
     from optim.loop import optimise
+    from optim.variables import Variable
 
     loss = jax.jit(problem.loss)
     vg = problem.value_and_grad("reverse")
@@ -93,7 +94,7 @@ def runs_from(problem, z0, adam_steps: int, adam_lr: float):
 
     from optim.newton import projected_newton
 
-    u0 = 1.0 / (1.0 + np.exp(-np.asarray(z0, float)))  # the same start: fraction = sigmoid(z)
+    u0 = np.asarray(Variable.fraction(jnp.asarray(z0, float)))  # the same start in the box coordinates
     res = projected_newton(problem.fraction_value_grad_hessian(), u0)
     traces["projected Newton in the bounds (exact Hessian)"] = [h["objective"] for h in res.history]
     return traces
@@ -144,6 +145,26 @@ def reach(trace, level):
     return int(np.argmax(acc <= level)) + 1 if np.any(acc <= level) else None
 
 
+def random_starts(problem, n: int, seed: int = 0) -> list[list[float]]:
+    """`n` physical starts, log-uniform between half a decade above each variable's lower bound and
+    0.2 decades below its upper (numpy ``default_rng(seed)``): the starts both benchmarks share."""
+    rng = np.random.default_rng(seed)
+    return [[10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
+            for _ in range(n)]
+
+
+def start_orders(n_starts: int, count: int = 2000, seed: int = 1) -> list[np.ndarray]:
+    """`count` random orders of `n_starts` starts (numpy ``default_rng(seed)``)."""
+    rng = np.random.default_rng(seed)
+    return [rng.permutation(n_starts) for _ in range(count)]
+
+
+def runs_over_orders(per_start: list[list[float]], level: float, orders) -> np.ndarray:
+    """Cumulative runs a multi-start needs to reach `level` when it takes the starts (their traces
+    `per_start`) in each of `orders` (inf where it does not get there)."""
+    return np.array([reach([v for i in order for v in per_start[i]], level) or np.inf for order in orders])
+
+
 def main(argv=None):
     from optim.specs import problem_from_spec
     from optim.studies.support_stiffness import spec
@@ -180,11 +201,8 @@ def main(argv=None):
                      "cost_per_run": w(name), "trace": tr})
     wall_main = time.perf_counter() - t
 
-    rng = np.random.default_rng(a.seed)
-    starts = []
-    for _ in range(a.starts):
-        phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
-        starts.append(np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)]))
+    starts = [np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)])
+              for phys in random_starts(problem, a.starts, a.seed)]
     multi = []
     all_traces = [traces]
     for zs in starts:
@@ -196,11 +214,10 @@ def main(argv=None):
                       "best": {k: min(v) for k, v in tr.items()}, "traces": tr})
     global_best = min(min(v) for tr in all_traces for v in tr.values())
     multistart = {}
-    orders = np.random.default_rng(1)
-    perms = [orders.permutation(len(all_traces)) for _ in range(2000)] if multi else []
+    perms = start_orders(len(all_traces)) if multi else []
 
-    def order_counts(name, level):  # cumulative runs to `level` over random orders of the starts
-        return np.array([reach([v for i in perm for v in all_traces[i][name]], level) or np.inf for perm in perms])
+    def order_counts(name, level):
+        return runs_over_orders([tr[name] for tr in all_traces], level, perms)
 
     for name in traces:
         chained = [v for tr in all_traces for v in tr[name]]

@@ -48,7 +48,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from optim_baseline import append_results, hessian_method_trace, reach  # noqa: E402  (the same counting as that benchmark)
+from optim_baseline import (  # noqa: E402  (the same starts and counting as that benchmark)
+    append_results, hessian_method_trace, random_starts, reach, runs_over_orders, start_orders)
 
 DELTAS = (1e-4, 1e-6, 1e-8)
 
@@ -87,19 +88,15 @@ def main(argv=None):
     loss = jax.jit(problem.loss)
     vgh = problem.value_grad_hessian()
     tk = trust_krylov_trace(vgh, z0)
-    rng = np.random.default_rng(0)  # the random starts of optim_baseline.py
+    starts = random_starts(problem, a.starts)  # those of optim_baseline.py
     multi = list(tk)
-    for _ in range(a.starts):
-        phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
+    for phys in starts:
         multi += trust_krylov_trace(vgh, np.array([v.to_unconstrained(x) for v, x in zip(problem.variables, phys)]))
     from optim.newton import projected_newton
 
     fvgh = problem.fraction_value_grad_hessian()
-    rng = np.random.default_rng(0)
     box_starts = [np.array([v.to_fraction() for v in problem.variables])]
-    for _ in range(a.starts):
-        phys = [10 ** rng.uniform(np.log10(v.lower) + 0.5, np.log10(v.upper) - 0.2) for v in problem.variables]
-        box_starts.append(np.array([v.to_fraction(x) for v, x in zip(problem.variables, phys)]))
+    box_starts += [np.array([v.to_fraction(x) for v, x in zip(problem.variables, phys)]) for phys in starts]
     pn_traces = []
     for u0 in box_starts:
         res = projected_newton(fvgh, u0)
@@ -108,15 +105,10 @@ def main(argv=None):
               flush=True)
     pn = pn_traces[0]
     pn_multi = [v for tr in pn_traces for v in tr]
-    orders = np.random.default_rng(1)
-    perms = [orders.permutation(len(pn_traces)) for _ in range(2000)]
+    perms = start_orders(len(pn_traces))
 
     def order_stats(level):
-        counts = []
-        for perm in perms:
-            n = reach([v for i in perm for v in pn_traces[i]], level)
-            counts.append(np.inf if n is None else n)
-        med, p90 = np.percentile(counts, [50, 90])
+        med, p90 = np.percentile(runs_over_orders(pn_traces, level, perms), [50, 90])
         return None if not np.isfinite(med) else (float(med), float(p90))
 
     runs = []
