@@ -229,7 +229,11 @@ def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
         def newton(f, x0):
             # f is traced three times (start, value-and-Jacobian, line search), not six (a 12 %
             # smaller program on a floating-sun stage); the value rides along as jacfwd's aux
-            f_and_jac = jax.jacfwd(lambda x: (lambda r: (r, r))(f(x)), has_aux=True)
+            def value_twice(x):
+                r = f(x)
+                return r, r
+
+            f_and_jac = jax.jacfwd(value_twice, has_aux=True)
 
             def cond(state):
                 x, it, r, done = state

@@ -46,6 +46,11 @@ class NewtonResult:
     active: list[int]
 
 
+def _pinned(x, g, lo, hi, eps: float) -> np.ndarray:
+    """Variables within `eps` of a bound with the gradient pointing out of the box (Bertsekas 1982, eq. (30))."""
+    return ((x <= lo + eps) & (g > 0)) | ((x >= hi - eps) & (g < 0))
+
+
 def _positive_definite_inverse_step(h: np.ndarray, g: np.ndarray, floor: float) -> np.ndarray:
     w, v = np.linalg.eigh(h)
     w = np.maximum(np.abs(w), floor * max(1.0, float(np.max(np.abs(w)))))
@@ -95,8 +100,7 @@ def projected_newton(vgh: Callable, x0, *, lower=0.0, upper=1.0, gtol: float = 1
         if pg <= gtol:
             stopped = f"projected gradient {pg:.2e} <= gtol"
             break
-        eps = min(eps0, pg)
-        active = ((x <= lo + eps) & (g > 0)) | ((x >= hi - eps) & (g < 0))
+        active = _pinned(x, g, lo, hi, min(eps0, pg))
         free = ~active
         d = np.where(active, -g, 0.0)
         if free.any():
@@ -126,8 +130,8 @@ def projected_newton(vgh: Callable, x0, *, lower=0.0, upper=1.0, gtol: float = 1
         if small:
             stopped = "objective decrease below ftol"
             break
-    active_end = [i for i in range(x.size) if (x[i] <= lo[i] and g[i] > 0) or (x[i] >= hi[i] and g[i] < 0)]
-    return NewtonResult(x=x, objective=f, runs=len(history), history=history, stopped=stopped, active=active_end)
+    return NewtonResult(x=x, objective=f, runs=len(history), history=history, stopped=stopped,
+                        active=np.flatnonzero(_pinned(x, g, lo, hi, 0.0)).tolist())
 
 
 def box_newton(problem, start: Sequence[float] | None = None, *, progress: bool = True, **options) -> dict:

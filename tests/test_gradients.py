@@ -125,7 +125,6 @@ def test_clutch_mu_gradient_matches_fd():
     x = [0.14]
     g = prob.physical_gradient(x)[0]
     fd = _fd(prob, x, 0)
-    print(f"clutch.mu: grad {g:.8e}  FD {fd:.8e}  rel {abs(g - fd) / abs(fd):.1e}")
     assert abs(fd) > 0  # μ changes the dynamics (the clutch torque sets the load)
     assert g == pytest.approx(fd, rel=1e-4, abs=0)
 
