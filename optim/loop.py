@@ -65,7 +65,9 @@ class OptimisationRun:
     """Result of :func:`optimise`: the best `values` (path → physical value) and `objective`,
     `initial_objective`, `history` (one dict per evaluation: step, objective, grad_norm, values),
     `evaluations` (objective + gradient evaluations), `stopped` (reason), `seconds`, `at_bounds`
-    (:func:`pinned_at_bounds` at the best iterate: variables whose optimum is a bound)."""
+    (:func:`pinned_at_bounds` at the best iterate: variables whose optimum is a bound), `method`
+    ("adam", "optax" for a given transformation, "projected-newton" for
+    :func:`optim.newton.box_newton`) and `starts` (one summary per start of a multi-start)."""
 
     values: dict[str, float]
     objective: float
@@ -76,6 +78,8 @@ class OptimisationRun:
     seconds: float
     gradient_mode: str = "reverse"
     at_bounds: dict[str, str] = dataclasses.field(default_factory=dict)
+    method: str = "adam"
+    starts: list[dict] = dataclasses.field(default_factory=list)
 
     def save(self, path, problem: Problem, *, extra: dict | None = None) -> Path:
         """JSON with the problem's config (:meth:`Problem.describe`), the gearjax version, the
@@ -87,7 +91,8 @@ class OptimisationRun:
         doc = {"gearjax_version": gearjax.__version__, "problem": problem.describe(),
                "values": self.values, "objective": self.objective, "initial_objective": self.initial_objective,
                "evaluations": self.evaluations, "stopped": self.stopped, "seconds": self.seconds,
-               "gradient_mode": self.gradient_mode, "at_bounds": self.at_bounds, "history": self.history,
+               "gradient_mode": self.gradient_mode, "at_bounds": self.at_bounds, "method": self.method,
+               "starts": self.starts, "history": self.history,
                **(extra or {})}
         p.write_text(json.dumps(doc, indent=2, default=float))
         return p
@@ -161,7 +166,7 @@ def optimise(problem: Problem, *, steps: int = 20, optimizer: optax.GradientTran
     return OptimisationRun(values=values_dict(problem.variables, problem.physical(best_z)), objective=best,
                            initial_objective=history[0]["objective"], history=history, evaluations=len(history),
                            stopped=stopped, seconds=time.perf_counter() - t0, gradient_mode=mode or problem.mode(),
-                           at_bounds=pinned)
+                           at_bounds=pinned, method="adam" if optimizer is None else "optax")
 
 
 def multistart(problem: Problem, starts, *, steps: int = 20, optimizer: optax.GradientTransformation | None = None,
@@ -205,7 +210,8 @@ def multistart(problem: Problem, starts, *, steps: int = 20, optimizer: optax.Gr
         _warn_pinned(pinned, problem)
         out.append(OptimisationRun(values=b["values"], objective=b["objective"], initial_objective=hist[i][0]["objective"],
                                    history=hist[i], evaluations=len(hist[i]), stopped="steps", seconds=secs,
-                                   gradient_mode="reverse", at_bounds=pinned))
+                                   gradient_mode="reverse", at_bounds=pinned,
+                                   method="adam" if optimizer is None else "optax"))
     return out
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from .variables import OptimisationInputError, values_dict
 
-__all__ = ["NewtonResult", "projected_newton", "box_newton"]
+__all__ = ["NewtonResult", "projected_newton", "box_newton", "random_fractions"]
 
 
 @dataclasses.dataclass
@@ -134,23 +134,73 @@ def projected_newton(vgh: Callable, x0, *, lower=0.0, upper=1.0, gtol: float = 1
                         active=np.flatnonzero(_pinned(x, g, lo, hi, 0.0)).tolist())
 
 
-def box_newton(problem, start: Sequence[float] | None = None, *, progress: bool = True, **options) -> dict:
+def random_fractions(n_variables: int, count: int, seed: int = 0, *, margin: float = 0.05) -> np.ndarray:
+    """`count` random starts in the box coordinates, uniform in [margin, 1 − margin]ⁿ (numpy
+    ``default_rng(seed)``: the same seed gives the same starts)."""
+    if not (isinstance(count, int) and count >= 0):
+        raise OptimisationInputError(f"random starts: `count` must be an integer ≥ 0, got {count!r}")
+    return np.random.default_rng(seed).uniform(margin, 1.0 - margin, size=(count, n_variables))
+
+
+def box_newton(problem, start: Sequence[float] | None = None, *, random_starts: int = 0, seed: int = 0,
+               progress: bool | Callable = True, **options):
     """:func:`projected_newton` on `problem`'s variables in their bounds (fractions along each
-    variable's scale), from physical `start` (default each variable's start), printing a line per
-    run if `progress`. Returns a dict: ``result`` (the :class:`NewtonResult`), ``values`` (the
-    physical optimum by variable path), ``objective``, ``runs``, ``at_bounds`` (path → "lower" |
-    "upper" for variables held at a bound) and ``stopped``."""
+    variable's scale, :meth:`optim.variables.Variable.from_fraction`) from physical `start`
+    (default each variable's start), then from `random_starts` random starts
+    (:func:`random_fractions` with `seed`), one after the other: a multi-start for a multimodal
+    objective. `options` go to :func:`projected_newton` (``max_runs`` is per start).
+
+    Returns an :class:`optim.loop.OptimisationRun` (``method="projected-newton"``) for the best
+    optimum over the starts: ``evaluations`` counts the solver runs of all starts (each with value,
+    gradient and Hessian), ``history`` has one entry per run (``start`` index, ``objective``,
+    ``grad_norm`` = the projected-gradient norm in the box coordinates, ``values``, ``accepted``),
+    ``starts`` one summary per start (start and optimum values, objective, runs, stopped,
+    at_bounds); ``at_bounds`` names the variables held at a bound at the best optimum. ``save``
+    and :func:`optim.loop.reproduce` work as for the optax loop. `progress`: print a line per run
+    (or a callable receiving each history entry)."""
+    import time
+
+    from .loop import OptimisationRun
+
     variables = problem.variables
     if start is not None and len(start) != len(variables):
         raise OptimisationInputError(f"box_newton: start has {len(start)} values for {len(variables)} variables")
-    u0 = np.array([v.to_fraction(None if start is None else start[i]) for i, v in enumerate(variables)])
+    u_starts = [np.array([v.to_fraction(None if start is None else start[i]) for i, v in enumerate(variables)])]
+    u_starts += list(random_fractions(len(variables), random_starts, seed))
+    fvgh = problem.fraction_value_grad_hessian()
+    history: list[dict] = []
+    summaries: list[dict] = []
+    t0 = time.perf_counter()
 
-    def report(k, entry):
-        print(f"  run {k}: objective {entry['objective']:.10g}, projected gradient "
-              f"{entry['projected_gradient']:.2e}", flush=True)
+    def physical(u) -> dict[str, float]:
+        u = np.asarray(u, float)
+        x = np.asarray(problem.from_fractions(jnp.asarray(u)), float)
+        # exp(log(bound)) may miss the bound by an ulp: a variable on its bound reports the bound
+        return values_dict(variables, [float(v.lower) if ui <= 0.0 else float(v.upper) if ui >= 1.0 else float(xi)
+                                       for ui, xi, v in zip(u, x, variables)])
 
-    res = projected_newton(problem.fraction_value_grad_hessian(), u0, callback=report if progress else None, **options)
-    values = [float(x) for x in problem.from_fractions(jnp.asarray(res.x))]
-    at = {variables[i].path: ("lower" if res.x[i] <= 0.0 else "upper") for i in res.active}
-    return {"result": res, "values": values_dict(variables, values), "objective": res.objective,
-            "runs": res.runs, "at_bounds": at, "stopped": res.stopped}
+    for s, u0 in enumerate(u_starts):
+        def record(k, entry, s=s):
+            h = {"step": len(history), "start": s, "objective": entry["objective"],
+                 "grad_norm": entry["projected_gradient"], "values": physical(entry["x"])}
+            history.append(h)
+            if callable(progress):
+                progress(h)
+            elif progress:
+                print(f"[box_newton] start {s + 1}/{len(u_starts)} run {k}: objective {h['objective']:.10g}, "
+                      f"projected gradient {h['grad_norm']:.2e}", flush=True)
+
+        res = projected_newton(fvgh, u0, callback=record, **options)
+        first = len(history) - res.runs
+        for h, r in zip(history[first:], res.history):
+            h["accepted"] = bool(r.get("accepted", False))
+        at = {variables[i].path: ("lower" if res.x[i] <= 0.0 else "upper") for i in res.active}
+        summaries.append({"start": physical(u0), "values": physical(res.x), "objective": res.objective,
+                          "runs": res.runs, "stopped": res.stopped, "at_bounds": at})
+    best = min(range(len(summaries)), key=lambda i: summaries[i]["objective"])
+    b = summaries[best]
+    stopped = b["stopped"] if len(summaries) == 1 else f"start {best + 1} of {len(summaries)}: {b['stopped']}"
+    return OptimisationRun(values=b["values"], objective=b["objective"], initial_objective=history[0]["objective"],
+                           history=history, evaluations=len(history), stopped=stopped,
+                           seconds=time.perf_counter() - t0, gradient_mode="forward over reverse (Hessian)",
+                           at_bounds=b["at_bounds"], method="projected-newton", starts=summaries)

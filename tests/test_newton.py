@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from optim.newton import box_newton, projected_newton
+from optim.newton import box_newton, projected_newton, random_fractions
 from optim.problem import Problem
 from optim.variables import OptimisationInputError, Variable
 
@@ -68,13 +68,49 @@ def test_box_newton_on_a_problem_puts_a_falling_variable_on_its_bound(small_mode
         return jnp.log(k_sun) + (jnp.log(k_carrier) - jnp.log(3e7)) ** 2
 
     prob = Problem(small_model, variables, objective)
-    out = box_newton(prob)
-    assert out["values"]["sun.radial_stiffness"] == pytest.approx(1e6, rel=1e-12)
-    assert out["values"]["carrier.radial_stiffness"] == pytest.approx(3e7, rel=1e-9)
-    assert out["at_bounds"] == {"sun.radial_stiffness": "lower"}
-    assert out["runs"] <= 4
+    out = box_newton(prob, progress=False)
+    assert out.values["sun.radial_stiffness"] == pytest.approx(1e6, rel=1e-12)
+    assert out.values["carrier.radial_stiffness"] == pytest.approx(3e7, rel=1e-9)
+    assert out.at_bounds == {"sun.radial_stiffness": "lower"}
+    assert out.evaluations <= 4 and out.method == "projected-newton"
     with pytest.raises(OptimisationInputError, match=r"'sun\.radial_stiffness'.*must lie inside its bounds"):
         box_newton(prob, [2e9, 1e7])
+
+
+def test_box_newton_multistart_keeps_the_best_basin_and_saves_every_start(small_model, tmp_path):
+    """Two basins in t = ln(k_carrier / 3e7): (t² − 1)² + 0.3 t has local minima near t = +0.96
+    (the start's side) and t = −1.04 (lower by about 0.6, found from a random start), each reached
+    to its stationary point; the best is reported, with one summary per start, and saved."""
+    import json
+
+    j = small_model.dof_labels.index("carrier.x")
+    base = float(small_model.stiffness[j, j])
+
+    def objective(model, run):
+        t = jnp.log((model.stiffness[j, j] - base) / 3e7)
+        return (t ** 2 - 1.0) ** 2 + 0.3 * t
+
+    prob = Problem(small_model, [Variable("carrier.radial_stiffness", 1e6, 1e9, start=1e8)], objective)
+    one = box_newton(prob, progress=False)
+    many = box_newton(prob, random_starts=4, seed=0, progress=False)
+    roots = np.roots([4.0, 0.0, -4.0, 0.3])  # f'(t) = 4t³ − 4t + 0.3
+    t_low, t_high = float(np.min(roots.real)), float(np.max(roots.real))
+
+    def t(run):
+        return np.log(run.values["carrier.radial_stiffness"] / 3e7)
+
+    assert t(one) == pytest.approx(t_high, abs=1e-8)
+    assert t(many) == pytest.approx(t_low, abs=1e-8)
+    assert many.objective == pytest.approx((t_low ** 2 - 1) ** 2 + 0.3 * t_low, abs=1e-12)
+    assert len(many.starts) == 5 and many.starts[0]["objective"] == pytest.approx(one.objective, abs=1e-14)
+    assert many.evaluations == sum(s["runs"] for s in many.starts) == len(many.history)
+    assert [h["start"] for h in many.history] == sorted(h["start"] for h in many.history)
+    doc = json.loads(many.save(tmp_path / "r.json", prob).read_text())
+    assert doc["method"] == "projected-newton" and len(doc["starts"]) == 5
+    u = random_fractions(1, 4, seed=0)
+    assert np.all((u >= 0.05) & (u <= 0.95)) and np.array_equal(u, random_fractions(1, 4, seed=0))
+    with pytest.raises(OptimisationInputError, match="count"):
+        random_fractions(1, -1)
 
 
 @pytest.fixture(scope="module")

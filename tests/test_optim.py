@@ -215,6 +215,33 @@ def test_cli_optimise_json_and_its_saved_optimum_resimulates(capsys, tmp_path):
     assert obj == doc["final_objective"] and again == pytest.approx(obj, rel=1e-12)
 
 
+def test_cli_optimise_newton_multistart_saves_every_start_and_resimulates(capsys, tmp_path):
+    """`gearjax optimise --method newton --starts 2` on the quasi-static objective of the carrier
+    support (the path through spec, problem, box_newton and save is the dynamic one's): three starts
+    run to their own stopping rule, the best is reported and saved with every start, and the saved
+    optimum re-evaluated from its config gives the reported objective."""
+    import json
+
+    from gearjax.cli import main
+    from optim.loop import reproduce
+
+    rc = main(["optimise", "--preset", "ngw3-sugar-mill", "--stage", "I", "--vars",
+               "carrier.radial_stiffness=3e9:1e7:1e10", "--objective", "static_lsc", "--method", "newton",
+               "--starts", "2", "--steps", "6", "--out", str(tmp_path / "o"), "--json"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["method"] == "projected-newton" and len(doc["starts"]) == 3
+    assert doc["final_objective"] == min(s["objective"] for s in doc["starts"]) <= doc["initial_objective"]
+    assert doc["evaluations"] == sum(s["runs"] for s in doc["starts"]) and all(s["runs"] <= 6 for s in doc["starts"])
+    saved = json.loads(open(doc["result"]).read())
+    assert saved["method"] == "projected-newton" and len(saved["starts"]) == 3
+    obj, again = reproduce(doc["result"])
+    assert obj == doc["final_objective"] and again == pytest.approx(obj, rel=1e-12)
+    rc = main(["optimise", "--preset", "ngw3-sugar-mill", "--vars", "carrier.radial_stiffness=3e9:1e7:1e10",
+               "--starts", "2", "--out", str(tmp_path / "o")])
+    assert rc == 2 and "--method newton" in capsys.readouterr().err
+
+
 def test_cli_optimise_bad_variables_are_one_line_errors(capsys, tmp_path):
     from gearjax.cli import main
 

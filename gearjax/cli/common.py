@@ -157,13 +157,13 @@ class Progress:
     """A one-line progress indicator on stderr: ``with Progress("sweep", total=n, quiet=q) as p: p.update()``.
 
     Silent when `quiet`; each update prints the steps done, the elapsed time and an estimate of
-    the time left."""
+    the time left (only the count and the time when `total` is None: an open-ended count)."""
 
-    def __init__(self, label: str, total: int, *, quiet: bool = False):
+    def __init__(self, label: str, total: int | None, *, quiet: bool = False):
         import sys
         import time
 
-        self.label, self.total, self.quiet = label, max(int(total), 1), quiet
+        self.label, self.total, self.quiet = label, None if total is None else max(int(total), 1), quiet
         self.done = 0
         self._t0 = time.perf_counter()
         self._time, self._stream = time.perf_counter, sys.stderr
@@ -173,9 +173,13 @@ class Progress:
         if self.quiet:
             return
         el = self._time() - self._t0
-        left = f", ~{el / self.done * (self.total - self.done):.0f} s left" if 0 < self.done < self.total else ""
+        if self.total is None:
+            count, left = f"{self.done}", ""
+        else:
+            count = f"{self.done}/{self.total}"
+            left = f", ~{el / self.done * (self.total - self.done):.0f} s left" if 0 < self.done < self.total else ""
         extra = f"  {note}" if note else ""
-        print(f"gearjax: {self.label}: {self.done}/{self.total}  {el:.1f} s elapsed{left}{extra}",
+        print(f"gearjax: {self.label}: {count}  {el:.1f} s elapsed{left}{extra}",
               file=self._stream, flush=True)
 
     def __enter__(self):

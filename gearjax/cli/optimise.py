@@ -1,5 +1,6 @@
 """``gearjax optimise``: gradient-based design optimisation of one stage of a config or preset
-through the solver (:mod:`optim`): declarative variables, a smooth objective, optax Adam."""
+through the solver (:mod:`optim`): declarative variables, a smooth objective, optax Adam or
+projected Newton in the bounds (:func:`optim.newton.box_newton`, with random multi-starts)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,18 @@ EPILOG = """variables (--vars, comma separated): PATH=START:LOWER:UPPER or PATH=
   sun-planet.damping, ring-planet.damping                                [N s/m, log-scaled]
 objectives (--objective): dynamic_lsc, static_lsc, peak_to_peak_force, dynamic_factor, rms_te
 
-example:
+methods (--method):
+  adam    optax Adam on sigmoid-bounded variables, --steps updates (default 10)
+  newton  projected Newton on the exact gradient and Hessian in the bounds (reaches an optimum on a
+          bound exactly), at most --steps runs per start (default 60), from the start and then
+          --starts random starts (--seed): a multi-start for a multimodal objective
+
+examples:
   gearjax optimise --preset ngw3-sugar-mill --stage I --vars sun.radial_stiffness=1e8:1e6:1e10 \\
       --objective dynamic_lsc --steps 10 --out opt1 --json
+  gearjax optimise --preset ngw3-sugar-mill --stage I \\
+      --vars sun.radial_stiffness=3e9:1e7:1e10,carrier.radial_stiffness=3e9:1e7:1e10 \\
+      --method newton --starts 8 --out opt2
 """
 
 
@@ -23,14 +33,20 @@ def add_subcommands(sub) -> None:
     p = sub.add_parser("optimise", help="gradient-based design optimisation through the solver",
                        description="Minimise a smooth dynamic (or quasi-static) objective of one stage over "
                                    "declarative design variables with exact gradients through the solver "
-                                   "(optax Adam); the result (config, version, history, optimum) goes to --out DIR.",
+                                   "(optax Adam, or projected Newton in the bounds with --method newton); the result "
+                                   "(config, version, history, optimum) goes to --out DIR.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config", nargs="?", help="CONFIG.toml (a geometric system with [[stage]])")
     p.add_argument("--preset", help="preset name (see `gearjax presets`)")
     p.add_argument("--stage", help="stage name (default the first)")
     p.add_argument("--vars", required=True, help="design variables, comma separated (see below)")
     p.add_argument("--objective", default="dynamic_lsc", help="objective name (default dynamic_lsc)")
-    p.add_argument("--steps", type=int, default=10, help="optimiser steps, 0..1000 (default 10)")
+    p.add_argument("--method", default="adam", choices=("adam", "newton"), help="optimiser (default adam; see below)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="adam: optimiser steps, 0..1000 (default 10); newton: runs per start, 1..1000 (default 60)")
+    p.add_argument("--starts", type=int, default=0,
+                   help="newton: random starts after the given one, 0..100 (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="newton: seed of the random starts (default 0)")
     p.add_argument("--learning-rate", type=float, default=0.2, help="Adam step on the unconstrained variables")
     p.add_argument("--pin-error-um", type=float, default=20.0,
                    help="tangential pin-hole error of planet 1 [µm] (default 20; 0 for none)")
@@ -52,8 +68,16 @@ def cmd_optimise(args) -> int:
 
     if (args.config is None) == (args.preset is None):
         raise UserError("give exactly one of CONFIG or --preset NAME")
-    if not (0 <= args.steps <= 1000):
-        raise UserError(f"`--steps` must be an integer in [0, 1000], got {args.steps}")
+    newton = args.method == "newton"
+    if args.steps is None:
+        args.steps = 60 if newton else 10
+    if not ((1 if newton else 0) <= args.steps <= 1000):
+        raise UserError(f"`--steps` must be an integer in [{1 if newton else 0}, 1000] for --method {args.method}, "
+                        f"got {args.steps}")
+    if not 0 <= args.starts <= 100:
+        raise UserError(f"`--starts` must be an integer in [0, 100], got {args.starts}")
+    if args.starts and not newton:
+        raise UserError("`--starts` needs `--method newton` (the optax loop's multi-start is optim.loop.multistart)")
     if args.objective not in OBJECTIVES or args.objective == "vibration_amplitude":
         raise UserError(f"`--objective` {args.objective!r} unknown; valid: "
                         f"{sorted(k for k in OBJECTIVES if k != 'vibration_amplitude')}")
@@ -77,21 +101,33 @@ def cmd_optimise(args) -> int:
         if args.pin_error_um:
             spec["pin_errors"] = [[args.pin_error_um * 1e-6, 0.0]]
         problem = _problem(spec, problem_from_spec)
-        with Progress("optimise", total=args.steps + 1, quiet=args.quiet or args.json) as prog:
-            run = optimise(problem, steps=args.steps, learning_rate=args.learning_rate,
-                           progress=lambda e: prog.update(note=f"objective {e['objective']:.6g}"))
+        if newton:
+            from optim.newton import box_newton
+
+            with Progress("optimise", total=None, quiet=args.quiet or args.json) as prog:
+                run = box_newton(problem, random_starts=args.starts, seed=args.seed, max_runs=args.steps,
+                                 progress=lambda e: prog.update(note=f"start {e['start'] + 1}/{args.starts + 1} "
+                                                                     f"objective {e['objective']:.10g}"))
+        else:
+            with Progress("optimise", total=args.steps + 1, quiet=args.quiet or args.json) as prog:
+                run = optimise(problem, steps=args.steps, learning_rate=args.learning_rate,
+                               progress=lambda e: prog.update(note=f"objective {e['objective']:.6g}"))
     except OptimisationInputError as exc:
         raise UserError(str(exc)) from None
     path = run.save(out / "optimise.json", problem)
     res = {"initial_objective": run.initial_objective, "final_objective": run.objective, "variables": run.values,
            "evaluations": run.evaluations, "gradient_mode": run.gradient_mode, "at_bounds": run.at_bounds,
-           "result": str(path)}
+           "method": run.method, "result": str(path)}
+    if newton:
+        res["starts"] = [{"objective": s["objective"], "runs": s["runs"], "values": s["values"],
+                          "at_bounds": s["at_bounds"]} for s in run.starts]
     if args.json:
         _print_json(res)
     elif not args.quiet:
-        print(f"objective {run.initial_objective:.6g} → {run.objective:.6g} in {run.evaluations} evaluations")
+        print(f"objective {run.initial_objective:.6g} → {run.objective:.6g} in {run.evaluations} evaluations"
+              + (f" ({len(run.starts)} starts)" if newton else ""))
         for k, v in run.values.items():
-            print(f"  {k} = {v:.6g}")
+            print(f"  {k} = {v:.6g}" + (f"  (at its {run.at_bounds[k]} bound)" if k in run.at_bounds else ""))
         print(f"result: {path}")
     return 0
 

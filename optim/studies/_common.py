@@ -26,8 +26,18 @@ def figure(out: Path, name: str, history: list[dict], before: np.ndarray | None,
     n = 2 if before is not None else 1
     fig, axes = plt.subplots(1, n, figsize=(5 * n, 3.6))
     axes = np.atleast_1d(axes)
-    axes[0].plot([h["step"] for h in history], [h["objective"] for h in history], "o-")
-    axes[0].set_xlabel("optimiser step")
+    if history and "start" in history[0]:  # a multi-start: one line per start, x counts the solver runs
+        for k in sorted({h["start"] for h in history}):
+            hs = [h for h in history if h["start"] == k]
+            axes[0].plot([h["step"] for h in hs], [h["objective"] for h in hs], "o-", ms=3,
+                         color="C0" if k == 0 else "C7")
+        best = min(history, key=lambda h: h["objective"])
+        axes[0].axhline(best["objective"], color="C3", lw=0.7, ls="--", label=f"best {best['objective']:.6f}")
+        axes[0].legend(fontsize=8)
+        axes[0].set_xlabel("solver run (blue: the study's start; grey: random starts)")
+    else:
+        axes[0].plot([h["step"] for h in history], [h["objective"] for h in history], "o-")
+        axes[0].set_xlabel("optimiser step")
     axes[0].set_ylabel(ylabel)
     axes[0].set_title(title, fontsize=9)
     if before is not None:

@@ -16,7 +16,13 @@ periodic-orbit gradient then disagreed with the value it was the gradient of. Wr
 ``support_stiffness.json`` (config, version, history, optimum, the saved optimum re-simulated with
 plain ``simulate``) and ``support_stiffness.png``.
 
-Run: ``python -m optim.studies.support_stiffness --out out/study_a``
+The objective is multimodal, and its best optimum found has the carrier's support on its lower
+bound, which Adam's sigmoid variables approach only asymptotically. ``--method newton`` runs
+projected Newton in the bounds on the exact Hessian (:func:`optim.newton.box_newton`, at most 60
+runs per start) from the study's start and then ``--starts`` random starts (default 8, seed 0),
+and reports every local optimum it ends in.
+
+Run: ``python -m optim.studies.support_stiffness --out out/study_a [--method newton]``
 """
 
 from __future__ import annotations
@@ -50,31 +56,54 @@ def problem_variables():
     return _variables(spec())
 
 
-def run(out: Path, steps: int = 15, learning_rate: float = 0.3, mode: str = "reverse") -> dict:
+def run(out: Path, steps: int = 15, learning_rate: float = 0.3, mode: str = "reverse", method: str = "adam",
+        starts: int = 8, seed: int = 0) -> dict:
+    """Adam (`steps`, `learning_rate`, `mode`) or, with ``method="newton"``, multi-start projected
+    Newton (`starts` random starts after the study's, `seed`)."""
     from optim.loop import reproduce
+    from optim.newton import box_newton
 
     problem = problem_from_spec(spec())
-    res = optimise(problem, steps=steps, learning_rate=learning_rate, mode=mode)
+    if method == "newton":
+        res = box_newton(problem, random_starts=starts, seed=seed)
+    elif method == "adam":
+        res = optimise(problem, steps=steps, learning_rate=learning_rate, mode=mode)
+    else:
+        raise ValueError(f"`method` must be 'adam' or 'newton', got {method!r}")
     path = res.save(out / "support_stiffness.json", problem)
     saved, again = reproduce(path)
     start = [v.start_ for v in problem.variables]
     best = [res.values[v.path] for v in problem.variables]
     before, after = planet_peak_share(problem, start), planet_peak_share(problem, best)
     fig = figure(out, "support_stiffness", res.history, before, after,
-                 title="Stage I sun + carrier support: dynamic LSC")
+                 title="Stage I sun + carrier support: dynamic LSC"
+                       + (f"\n{len(res.starts)}-start projected Newton in the bounds" if method == "newton" else ""))
     doc = {"initial_objective": res.initial_objective, "final_objective": res.objective,
            "reduction": res.initial_objective - res.objective, "values": res.values,
            "evaluations": res.evaluations, "resimulated_objective": again,
            "resimulation_error": abs(again - saved), "peak_share_before": before, "peak_share_after": after,
-           "figure": str(fig), "result": str(path), "seconds": res.seconds}
+           "figure": str(fig), "result": str(path), "seconds": res.seconds, "method": res.method,
+           "at_bounds": res.at_bounds}
+    if method == "newton":
+        doc["local_optima"] = [{"objective": s["objective"], "values": s["values"], "runs": s["runs"],
+                                "at_bounds": s["at_bounds"]} for s in res.starts]
     write(out, "support_stiffness_summary", doc)
     print(f"dynamic LSC {res.initial_objective:.5f} → {res.objective:.5f} ({res.evaluations} evaluations); "
           f"re-simulated {again:.10f} (|Δ| = {abs(again - saved):.1e}); {res.values}")
     return doc
 
 
+def _extra(ap):
+    ap.add_argument("--method", choices=("adam", "newton"), default="adam",
+                    help="adam (default; --steps, --learning-rate) or newton (multi-start projected Newton in the "
+                         "bounds; --steps and --learning-rate unused)")
+    ap.add_argument("--starts", type=int, default=8, help="newton: random starts after the study's (default 8)")
+    ap.add_argument("--seed", type=int, default=0, help="newton: seed of the random starts (default 0)")
+    return lambda a: {"method": a.method, "starts": a.starts, "seed": a.seed}
+
+
 def main(argv=None):
-    study_main(run, __doc__, out="out/study_a", steps=15, learning_rate=0.3, argv=argv)
+    study_main(run, __doc__, out="out/study_a", steps=15, learning_rate=0.3, argv=argv, extra=_extra)
 
 
 if __name__ == "__main__":
