@@ -332,8 +332,12 @@ def _teeth_apart(pair: GearPair):
 def _teeth_together(template: GearPair, teeth) -> GearPair:
     """Inverse of :func:`_teeth_apart` inside a core (Gear.teeth then holds a traced float; the
     energy method uses it only in arithmetic)."""
-    return GearPair(dataclasses.replace(template.gear1, teeth=teeth[0]),
-                    dataclasses.replace(template.gear2, teeth=teeth[1]))
+    # Equinox warns when an array fills a static field. Here the gears exist only inside this trace
+    # and never cross a jit boundary or get hashed, so the warning (shown to CLI users) is noise.
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="A JAX array is being set as static")
+        return GearPair(dataclasses.replace(template.gear1, teeth=teeth[0]),
+                        dataclasses.replace(template.gear2, teeth=teeth[1]))
 
 
 @partial(jax.jit, static_argnums=(4, 5, 6, 7))
