@@ -31,6 +31,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
+    from gearjax.cli.common import enable_compilation_cache
+
+    cache = enable_compilation_cache()  # a second `make demo` reuses the compiled programs
     summary = {"gearjax_version": gearjax.__version__, "python": sys.version.split()[0], "parts": {}}
 
     print("== mesh stiffness of the ngw3-sugar-mill reducer (Sun et al., Figs 9-12) ==")
@@ -50,6 +53,8 @@ def main(argv=None):
     path.write_text(json.dumps(summary, indent=2, default=str))
     figs = sorted(str(p) for p in out.rglob("*.png"))
     print(f"\nwrote {len(figs)} figures under {out}/ and the summary to {path}")
+    if cache:
+        print(f"compiled programs cached in {cache} (GEARJAX_CACHE_DIR=off to turn off)")
 
 
 if __name__ == "__main__":

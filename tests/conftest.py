@@ -42,6 +42,10 @@ LONG_MODULES = (
 
 _CACHE_ENV = "GEARJAX_TEST_JAX_CACHE_DIR"
 
+# the command line's persistent compilation cache (~/.cache/gearjax) stays out of the tests and of
+# the subprocesses they start; an xdist run shares its own temporary cache (pytest_configure)
+os.environ.setdefault("GEARJAX_CACHE_DIR", "off")
+
 # before JAX starts its CPU backend (it reads XLA_FLAGS then); xdist workers import this file too
 if os.environ.get("GEARJAX_TEST_XLA_OPT", "0") != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()

@@ -105,3 +105,33 @@ def test_console_script_help():
     out = subprocess.run([sys.executable, "-m", "gearjax.cli", "--help"], capture_output=True, text=True)
     assert out.returncode == 0
     assert "stiffness" in out.stdout
+
+
+def test_compilation_cache_directory_rules():
+    """The command line's persistent compilation cache: GEARJAX_CACHE_DIR first (``off`` for none),
+    then XDG_CACHE_HOME, then ~/.cache; a directory already configured for JAX is left alone."""
+    from gearjax.cli.common import compilation_cache_dir
+
+    assert compilation_cache_dir({"GEARJAX_CACHE_DIR": "/x/c"}) == "/x/c"
+    for off in ("off", "OFF", "0", ""):
+        assert compilation_cache_dir({"GEARJAX_CACHE_DIR": off}) is None
+    assert compilation_cache_dir({"XDG_CACHE_HOME": "/x"}) == "/x/gearjax/jax"
+    assert compilation_cache_dir({}).endswith("/.cache/gearjax/jax")
+    assert compilation_cache_dir({"JAX_COMPILATION_CACHE_DIR": "/j"}) is None
+    assert compilation_cache_dir({"GEARJAX_CACHE_DIR": "/x/c"}, configured="/t") is None
+
+
+def test_compilation_cache_is_written_where_asked(tmp_path):
+    """enable_compilation_cache() in a fresh process writes a compiled program into GEARJAX_CACHE_DIR."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import jax; from gearjax.cli.common import enable_compilation_cache; "
+            "p = enable_compilation_cache(); jax.jit(lambda x: x * 2.0 + 1.0)(3.0).block_until_ready(); print(p)")
+    env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "c")}
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(tmp_path / "c")
+    assert any((tmp_path / "c").iterdir())

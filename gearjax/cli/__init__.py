@@ -10,6 +10,10 @@ Every subcommand takes ``--out DIR`` (checked before the run), ``--json``, ``--p
 into DIR) and ``--quiet``. User errors — a bad flag, a missing file, an unknown key, a value out
 of range, an impossible geometry — print one line ``gearjax: error: ...`` on stderr and exit with
 2; model warnings print one line each (``gearjax: warning: ...``).
+
+Compiled programs are kept in JAX's persistent compilation cache (``~/.cache/gearjax/jax``;
+``GEARJAX_CACHE_DIR=DIR`` moves it, ``GEARJAX_CACHE_DIR=off`` turns it off), so a repeated
+command skips most of its compilation (:func:`gearjax.cli.common.enable_compilation_cache`).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import tomllib
 import warnings
 
 from .. import __version__
-from .common import UserError, _json_default, _json_text, _print_json  # noqa: F401  (public helpers)
+from .common import UserError, _json_default, _json_text, _print_json, enable_compilation_cache  # noqa: F401
 from .presets import cmd_presets  # noqa: F401  (public: the presets subcommand)
 from .stiffness import cmd_stiffness, stiffness_report  # noqa: F401  (stiffness_report is used by examples)
 
@@ -92,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 0
+    enable_compilation_cache()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

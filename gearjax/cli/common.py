@@ -187,3 +187,57 @@ class Progress:
 
     def __exit__(self, *exc):
         return False
+
+
+#: Size cap of the command line's compilation cache [bytes], where the `filelock` package that JAX
+#: needs for it is installed (JAX then evicts the least recently used entries); without it the
+#: cache is not capped (about 1 MB per distinct model and run options; delete the folder to clear it).
+COMPILATION_CACHE_MAX_BYTES = 1 << 30
+
+
+def compilation_cache_dir(environ=None, configured: str | None = None) -> str | None:
+    """Where the command line keeps JAX's persistent compilation cache, or None for no cache:
+    ``$GEARJAX_CACHE_DIR`` (``off`` for none), else ``$XDG_CACHE_HOME/gearjax/jax``, else
+    ``~/.cache/gearjax/jax``. A directory already `configured` for JAX (``jax.config`` or
+    ``JAX_COMPILATION_CACHE_DIR``) is left to JAX: None."""
+    import os
+
+    env = os.environ if environ is None else environ
+    if configured or env.get("JAX_COMPILATION_CACHE_DIR"):
+        return None
+    given = env.get("GEARJAX_CACHE_DIR")
+    if given is not None:
+        return None if given.strip().lower() in ("", "off", "0", "none") else given
+    base = env.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "gearjax", "jax")
+
+
+def enable_compilation_cache() -> str | None:
+    """Turn on JAX's persistent compilation cache in :func:`compilation_cache_dir`, so that a
+    repeated command reuses the programs the last one compiled, the model builder's small eager
+    ops included (``gearjax simulate --preset ngw3-sugar-mill --stage I``: 22 s the first time,
+    13 s the second, measured on 2 CPU cores). Returns the directory, or None (off, already
+    configured, or not writable: then nothing changes)."""
+    import os
+
+    import jax
+
+    path = compilation_cache_dir(configured=jax.config.jax_compilation_cache_dir)
+    if path is None:
+        return None
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return None
+    if not os.access(path, os.W_OK):
+        return None
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    try:
+        import filelock  # noqa: F401  (JAX needs it for the size cap)
+    except ImportError:
+        pass
+    else:
+        jax.config.update("jax_compilation_cache_max_size", COMPILATION_CACHE_MAX_BYTES)
+    return path
