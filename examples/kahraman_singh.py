@@ -4,7 +4,9 @@ A. Kahraman, R. Singh, "Non-linear dynamics of a spur gear pair", J. Sound Vib. 
 x'' + 2ζx' + g(x) = F_m + F_a cos Ωt, g the dead zone of half-gap b = 1 (dimensionless: time by
 ω_n, length by the half-gap). Continuation in Ω up and down (gearjax.sweep.continuation, RK4 with
 128 steps per period), peak-to-peak and RMS of x; the exact and describing-function backbones of
-the free undamped oscillator, with the response amplitude (x_max − x_min)/2 read against Ω.
+the free undamped oscillator, with the response amplitude (x_max − x_min)/2 read against Ω; and
+the two-term harmonic-balance curve (the paper's method, every branch) against the first harmonic
+of the integrated response.
 
     python examples/kahraman_singh.py --out DIR
 """
@@ -27,6 +29,7 @@ from gearjax.kahraman_singh import (  # noqa: E402
     describing_function_backbone,
     exact_backbone,
     frequency_response,
+    harmonic_balance,
     load_kahraman_singh_preset,
 )
 
@@ -57,7 +60,15 @@ def main(argv=None):
     amp_up = (up["x_max"] - up["x_min"]) / 2
     amp_dn = (down["x_max"] - down["x_min"]) / 2
 
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.8))
+    n_win = 8  # frequency_response's default window (periods)
+    first = {}
+    for d, r in (("up", up), ("down", down)):
+        x = np.asarray(r["sweep"].q[:, :, 0])
+        first[d] = 2 * np.abs(np.fft.rfft(x, axis=1)[:, n_win]) / x.shape[1]
+    a_hb = np.linspace(0.005, 4.0 * b, 4000)
+    hb = harmonic_balance(a_hb, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"], backlash=b)
+
+    fig, ax = plt.subplots(1, 3, figsize=(17, 4.8))
     ax[0].plot(om, up["p2p"], "o-", ms=3, label="sweep up")
     ax[0].plot(om, down["p2p"], "s--", ms=3, label="sweep down")
     ax[0].plot(om, up["rms"], ":", label="RMS (up)")
@@ -77,6 +88,16 @@ def main(argv=None):
     ax[1].set_ylabel("amplitude A / b")
     ax[1].set_title("Backbone of the free dead-zone oscillator")
     ax[1].legend(fontsize=8)
+    ax[2].plot(hb["omega_low"], a_hb, "k-", lw=1, label="harmonic balance, x ≈ m + a cos(Ωt − φ)")
+    ax[2].plot(hb["omega_high"], a_hb, "k-", lw=1)
+    ax[2].plot(om, first["up"], "o", ms=3, label="integrated, up: first harmonic")
+    ax[2].plot(om, first["down"], "s", ms=3, mfc="none", label="integrated, down")
+    ax[2].set_xlim(om.min(), om.max())
+    ax[2].set_ylim(0, 1.15 * max(float(np.max(first["down"])), float(np.nanmax(a_hb[np.isfinite(hb["omega_high"])]))))
+    ax[2].set_xlabel("Ω = ω/ω_n")
+    ax[2].set_ylabel("first-harmonic amplitude a / b")
+    ax[2].set_title("Harmonic balance (all branches) against integration")
+    ax[2].legend(fontsize=8)
     fig.suptitle("Gear pair with backlash after Kahraman & Singh (1990), J. Sound Vib. 142")
     fig.tight_layout()
     fig.savefig(out / "kahraman_singh.png", dpi=120)
@@ -92,6 +113,9 @@ def main(argv=None):
         "down": {k: down[k].tolist() for k in ("p2p", "rms", "x_min", "x_max")},
         "backbone": {"A_over_b": Ab.tolist(), "exact": exact_backbone(Ab, b).tolist(),
                      "describing_function": describing_function_backbone(Ab, b).tolist()},
+        "harmonic_balance": {k: [None if not np.isfinite(v) else float(v) for v in hb[k][::20]]
+                             for k in ("amplitude", "mean", "omega_low", "omega_high")},
+        "first_harmonic": {k: v.tolist() for k, v in first.items()},
         "runtime_s": time.perf_counter() - t0,
     }
     (out / "kahraman_singh.json").write_text(json.dumps(summary, indent=1))

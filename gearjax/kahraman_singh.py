@@ -39,6 +39,23 @@ being constant) are both Ω/2π. Sweep Ω with ``where=OMEGA_LEAVES`` and values
 
   Both tend to 1 − 2b/(πA) as A → ∞ and to 0 as A → b⁺; for A ≤ b (a rest state in the gap)
   both return 0.
+
+**Harmonic balance** (:func:`harmonic_balance`): the two-term expansion x ≈ m + a cos(Ωt − φ)
+that Comparin & Singh (1989, "Non-linear frequency response characteristics of an impact pair",
+J. Sound Vib. 134(2):259–290) solved for the impact pair and Kahraman & Singh (1990) for the gear
+pair. Balancing the mean and the first harmonic with the dual-input describing functions of the
+dead zone (the describing functions of a bias plus a sinusoid, Gelb & Vander Velde 1968) gives
+
+    N₀(m, a) = F_m,    (A₁(m, a) − Ω² a)² + (2ζΩa)² = F_a²,
+
+with N₀ the mean and A₁ the cos-coefficient of g(m + a cos θ) over a cycle
+(:func:`dead_zone_harmonics`, closed forms derived in its docstring). For each amplitude a, the
+mean m follows from the first equation (N₀ rises with m), and the second is a quadratic in Ω²:
+every amplitude gives the frequencies on both sides of the resonance, so the whole response curve,
+its unstable middle branch and its folds included, is traced without continuation. Free and
+undamped (F_a = ζ = 0) it is the backbone Ω = √(A₁/a), with F_m = 0 the describing-function one.
+The expansion is first-harmonic: it is exact while the teeth keep contact and approximate once
+they separate (2 % in amplitude against the integrated response of the preset, see the tests).
 """
 
 from __future__ import annotations
@@ -60,6 +77,8 @@ __all__ = [
     "exact_backbone",
     "linear_response",
     "frequency_response",
+    "dead_zone_harmonics",
+    "harmonic_balance",
     "OMEGA_LEAVES",
     "PRESET_NAME",
 ]
@@ -134,6 +153,79 @@ def exact_backbone(amplitudes, b: float = 1.0) -> np.ndarray:
     A = np.asarray(amplitudes, dtype=float)
     d = np.where(A > b, A - b, 1.0)
     return np.where(A > b, 1.0 / (1.0 + 2.0 * b / (math.pi * d)), 0.0)
+
+
+def dead_zone_harmonics(mean, amplitude, b: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(N₀, A₁): the mean and the cos-coefficient of g(m + a cos θ) over θ ∈ [0, 2π), g the dead
+    zone of half-width `b` and unit slope; `mean` m, `amplitude` a ≥ 0 broadcast.
+
+    g(x) = max(x − b, 0) − max(−x − b, 0). The first ramp is active where cos θ > (b − m)/a, i.e.
+    |θ| < α = arccos(clip((b − m)/a, −1, 1)); the second where cos θ < −(b + m)/a, i.e. within
+    β = arccos(clip((b + m)/a, −1, 1)) of θ = π. Integrating each over its arc:
+
+        N₀ = [(m − b) α + a sin α + (m + b) β − a sin β] / π,
+        A₁ = [2(m − b) sin α + a(α + sin α cos α) − 2(m + b) sin β + a(β + sin β cos β)] / π.
+
+    Checks: m = 0 gives A₁/a = 1 − (2/π)[asin(b/a) + (b/a)√(1 − (b/a)²)] (the describing function,
+    Gelb & Vander Velde 1968); permanent contact (m − a ≥ b) gives N₀ = m − b, A₁ = a; both agree
+    with a quadrature of g to 1e-10 (tests)."""
+    m = np.asarray(mean, dtype=float)
+    a = np.asarray(amplitude, dtype=float)
+    m, a = np.broadcast_arrays(m, a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c_a = np.where(a > 0, (b - m) / a, np.where(m > b, -np.inf, np.inf))
+        c_b = np.where(a > 0, (b + m) / a, np.where(-m > b, -np.inf, np.inf))
+    al, be = np.arccos(np.clip(c_a, -1.0, 1.0)), np.arccos(np.clip(c_b, -1.0, 1.0))
+    sa, sb = np.sin(al), np.sin(be)
+    n0 = ((m - b) * al + a * sa + (m + b) * be - a * sb) / math.pi
+    a1 = (2.0 * (m - b) * sa + a * (al + sa * np.cos(al)) - 2.0 * (m + b) * sb
+          + a * (be + sb * np.cos(be))) / math.pi
+    return n0, a1
+
+
+def _mean_for_load(amplitude: np.ndarray, f_mean: float, b: float) -> np.ndarray:
+    """m with N₀(m, a) = F_m, by bisection: N₀ is non-decreasing in m (∂N₀/∂m = (α + β)/π) and
+    m − b ≤ N₀ ≤ m + b (as x − b ≤ g(x) ≤ x + b), so m lies in [F_m − b, F_m + b]."""
+    lo = np.full(amplitude.shape, f_mean - b)
+    hi = np.full(amplitude.shape, f_mean + b)
+    for _ in range(80):  # the bracket 2b shrinks below the rounding of m
+        mid = 0.5 * (lo + hi)
+        below = dead_zone_harmonics(mid, amplitude, b)[0] < f_mean
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def harmonic_balance(amplitudes, *, zeta: float, f_mean: float, f_alt: float, backlash: float = 1.0
+                     ) -> dict[str, np.ndarray]:
+    """Two-term harmonic balance of x'' + 2ζx' + g(x) = F_m + F_a cos Ωt (module docstring),
+    parameterised by the first-harmonic amplitude a (`amplitudes` > 0, dimensionless by the
+    half-gap as the model).
+
+    Returns numpy arrays over `amplitudes`: "amplitude" a, "mean" m (N₀(m, a) = F_m), "omega_low"
+    and "omega_high" (the two roots Ω of the quadratic in Ω², below and above the peak; NaN where
+    the amplitude is not reached at any Ω), and "stiffness" A₁/a (the equivalent stiffness; its
+    square root is the backbone frequency). With F_m > 0 and a < F_m the teeth keep contact and
+    a = F_a/|1 − Ω² + 2iζΩ| exactly; with ``zeta = f_alt = 0`` both frequencies are the backbone."""
+    for name, val in (("zeta", zeta), ("f_mean", f_mean), ("f_alt", f_alt), ("backlash", backlash)):
+        if not math.isfinite(float(val)):
+            raise ValueError(f"`{name}` must be finite; got {val!r}.")
+    if zeta < 0 or f_alt < 0 or backlash <= 0:
+        raise ValueError(f"harmonic_balance needs `zeta` ≥ 0, `f_alt` ≥ 0 and `backlash` > 0; got "
+                         f"{zeta!r}, {f_alt!r}, {backlash!r}.")
+    a = np.atleast_1d(np.asarray(amplitudes, dtype=float))
+    if not np.all(np.isfinite(a) & (a > 0)):
+        raise ValueError("`amplitudes` must be finite and > 0.")
+    b = float(backlash)
+    m = _mean_for_load(a, float(f_mean), b)
+    kappa = dead_zone_harmonics(m, a, b)[1] / a
+    # (κ − s)² + 4ζ² s = (F_a/a)², s = Ω²:  s = κ − 2ζ² ± √((F_a/a)² − 4ζ²κ + 4ζ⁴)
+    disc = (float(f_alt) / a) ** 2 - 4.0 * zeta**2 * kappa + 4.0 * zeta**4
+    root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    s_lo, s_hi = kappa - 2.0 * zeta**2 - root, kappa - 2.0 * zeta**2 + root
+    with np.errstate(invalid="ignore"):
+        om_lo = np.where(s_lo >= 0, np.sqrt(np.abs(s_lo)), np.nan)
+        om_hi = np.where(s_hi >= 0, np.sqrt(np.abs(s_hi)), np.nan)
+    return {"amplitude": a, "mean": m, "omega_low": om_lo, "omega_high": om_hi, "stiffness": kappa}
 
 
 def linear_response(t, *, zeta: float, f_mean: float, f_alt: float, omega: float, backlash: float = 1.0):

@@ -9,7 +9,10 @@ J. Sound Vib. 142) dimensionless backlash oscillator x'' + 2ζx' + g(x) = F_m + 
   flight, so linear interpolation between saved points is exact); the describing-function backbone
   approaches it only at large amplitude (first-harmonic approximation), measured here;
 - up and down continuation in Ω (ζ = 0.05, F_m = F_a = 0.1) agree outside a hysteresis band below
-  the linear resonance Ω = 1 and differ clearly inside it (jumps).
+  the linear resonance Ω = 1 and differ clearly inside it (jumps);
+- two-term harmonic balance (Comparin & Singh 1989; Kahraman & Singh 1990): its dead-zone
+  harmonics against a quadrature, its backbone against the describing function, its permanent-
+  contact branch against the linear solution, and its response curve against the integrated one.
 """
 
 from __future__ import annotations
@@ -21,9 +24,11 @@ import pytest
 
 import gearjax  # noqa: F401  (float64)
 from gearjax.kahraman_singh import (
+    dead_zone_harmonics,
     describing_function_backbone,
     exact_backbone,
     frequency_response,
+    harmonic_balance,
     kahraman_singh,
     linear_response,
     load_kahraman_singh_preset,
@@ -88,12 +93,19 @@ def test_describing_function_vs_exact_backbone():
     assert exact_backbone(1.0) == 0.0 and describing_function_backbone(0.5) == 0.0
 
 
-def test_up_down_continuation_hysteresis_band():
+@pytest.fixture(scope="module")
+def preset_sweeps():
+    """Up and down continuation of the preset (ζ = 0.05, F_m = F_a = 0.1) over Ω = 0.30 … 1.50."""
     model, cfg = load_kahraman_singh_preset()
     assert cfg["parameters"]["zeta"] == 0.05
     om = np.round(np.arange(0.30, 1.5001, 0.05), 10)
     up = frequency_response(model, om, direction="up", n_transient=80)
     down = frequency_response(model, om, direction="down", n_transient=80)
+    return om, up, down, cfg["parameters"]
+
+
+def test_up_down_continuation_hysteresis_band(preset_sweeps):
+    om, up, down, _ = preset_sweeps
     assert np.all(up["status"] == 0) and np.all(down["status"] == 0)
     diff = np.abs(up["p2p"] - down["p2p"])
     band = (om > 0.34) & (om < 0.55)
@@ -108,3 +120,71 @@ def test_up_down_continuation_hysteresis_band():
     # the large down branch reaches the back flank (double-sided impacts) at Ω = 0.40, 0.45
     assert np.sum(down["x_min"][band] < -1.0) >= 2
     assert np.all(up["x_min"][om >= 1.3] < 1.05)  # still touches the gap edge (near contact loss)
+
+
+def test_dead_zone_harmonics_match_quadrature():
+    """Closed-form mean and first harmonic of g(m + a cos θ) against a 400 000-point periodic
+    trapezoid rule (its error, from the kinks of g, is below 1e-10 here)."""
+    th = np.linspace(0.0, 2 * math.pi, 400_001)[:-1]
+    rng = np.random.default_rng(3)
+    for m, a in [(0.0, 2.5), (1.7, 0.4), (-0.3, 0.5), (0.9, 1.2), *rng.uniform([-3, 0.05], [3, 5], (12, 2))]:
+        g = (x := m + a * np.cos(th)) - np.clip(x, -1.0, 1.0)
+        n0, a1 = dead_zone_harmonics(m, a)
+        assert n0 == pytest.approx(g.mean(), abs=1e-9 * (1 + abs(m) + a))
+        assert a1 == pytest.approx(2 * np.mean(g * np.cos(th)), abs=1e-9 * (1 + abs(m) + a))
+    assert dead_zone_harmonics(3.0, 0.5) == pytest.approx((2.0, 0.5), abs=1e-15)  # always in contact
+    assert dead_zone_harmonics(0.2, 0.5) == pytest.approx((0.0, 0.0), abs=1e-15)  # always in the gap
+
+
+def test_harmonic_balance_backbone_and_permanent_contact():
+    """Free and undamped with no mean load, both roots are the describing-function backbone
+    (Gelb & Vander Velde's formula, written separately); with a mean load that keeps contact the
+    response is the linear one, a = F_a |H(Ω)|, about m = b + F_m."""
+    A = np.linspace(1.01, 10.0, 60)
+    free = harmonic_balance(A, zeta=0.0, f_mean=0.0, f_alt=0.0)
+    np.testing.assert_allclose(free["omega_low"], describing_function_backbone(A), rtol=1e-12)
+    np.testing.assert_allclose(free["omega_high"], describing_function_backbone(A), rtol=1e-12)
+    np.testing.assert_allclose(free["mean"], 0.0, atol=1e-12)
+    zeta, fm, fa = 0.05, 2.0, 0.1
+    a = np.linspace(0.01, 1.5, 40)  # a < F_m: contact is never lost
+    hb = harmonic_balance(a, zeta=zeta, f_mean=fm, f_alt=fa)
+    np.testing.assert_allclose(hb["mean"], 1.0 + fm, rtol=1e-12)
+    for key in ("omega_low", "omega_high"):
+        w = hb[key][np.isfinite(hb[key])]
+        assert w.size >= 20
+        np.testing.assert_allclose(fa / np.abs(1 - w**2 + 2j * zeta * w), a[np.isfinite(hb[key])], rtol=1e-12)
+    with pytest.raises(ValueError, match="amplitudes"):
+        harmonic_balance([0.0, 1.0], zeta=0.05, f_mean=0.1, f_alt=0.1)
+    with pytest.raises(ValueError, match="zeta"):
+        harmonic_balance([1.0], zeta=-0.1, f_mean=0.1, f_alt=0.1)
+
+
+def test_harmonic_balance_against_the_integrated_response(preset_sweeps):
+    """The preset's up sweep, first harmonic of x over the saved periods, against the harmonic
+    balance curve at the same Ω. Measured: −0.4 … −2.1 % where the teeth separate (0.6 ≤ Ω ≤ 1.3:
+    the first-harmonic expansion's error), ≤ 1e-5 from Ω = 1.45 on (contact kept: harmonic balance
+    is exact there and the residue is the RK4 step). The harmonic-balance curve is multi-valued
+    over Ω ≈ 0.27–0.57, which contains the band where the integrated up and down sweeps differ."""
+    om, up, down, p = preset_sweeps
+    x = np.asarray(up["sweep"].q[:, :, 0])
+    n_periods = 8  # frequency_response's default window
+    a_sim = 2 * np.abs(np.fft.rfft(x, axis=1)[:, n_periods]) / x.shape[1]
+    a = np.linspace(0.005, 4.0, 8000)
+    hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"])
+    hi = hb["omega_high"]
+    single = np.isfinite(hi) & (hi > 0.58)  # the single-valued part of the curve
+    a_hb = np.interp(om, hi[single][::-1], a[single][::-1])
+    rel = (a_hb - a_sim) / a_sim
+    sep = (om >= 0.6) & (om <= 1.3)
+    # below the integrated amplitude throughout, by up to 2 %: an approximation, not a match
+    assert np.all(rel[sep] < 0) and np.all(rel[sep] > -0.025) and rel[sep].min() < -0.015, rel[sep]
+    assert np.all(np.abs(rel[om >= 1.45]) < 1e-4), rel[om >= 1.45]
+    folds = []
+    for key in ("omega_low", "omega_high"):
+        w = hb[key]
+        d = np.sign(np.diff(w))
+        folds += list(w[1:-1][(d[:-1] != d[1:]) & np.isfinite(d[:-1]) & np.isfinite(d[1:])])
+    lo, hi_f = min(folds), max(folds)
+    assert 0.25 < lo < 0.29 and 0.55 < hi_f < 0.59, folds
+    differ = om[np.abs(up["p2p"] - down["p2p"]) > 1e-3]
+    assert lo < differ.min() and differ.max() < hi_f, (differ, folds)
