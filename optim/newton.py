@@ -16,6 +16,10 @@ backtracked (Armijo rule along the projection arc, on the projected displacement
 positive definite by taking absolute eigenvalues with a floor (Nocedal & Wright 2006, *Numerical
 Optimization*, §3.4), so every step is a descent step. Every trial point is one solver run (value,
 gradient and Hessian together, :meth:`optim.problem.Problem.fraction_value_grad_hessian`).
+
+:func:`box_newton` runs it on a :class:`~optim.problem.Problem` from the given start and then from
+seeded random starts (a multi-start: the dynamic objectives are multimodal), and returns the same
+:class:`~optim.loop.OptimisationRun` as the optax loop, so the result saves and re-simulates alike.
 """
 
 from __future__ import annotations
