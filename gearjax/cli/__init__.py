@@ -4,7 +4,8 @@ Subcommands: ``presets`` (list the shipped presets, ``--show NAME`` prints one a
 ``validate`` (every problem of a gearbox file with its key path), ``stiffness`` (mesh stiffness of
 a pair or of a preset stage), ``modes`` (natural frequencies), ``simulate`` (steady-state dynamics
 and load sharing), and — where those modules are installed — ``sweep``, ``bifurcation``
-(:mod:`gearjax.cli.sweep`) and ``optimise`` (:mod:`gearjax.cli.optimise`).
+(:mod:`gearjax.cli.sweep`) and ``optimise`` (:mod:`gearjax.cli.optimise`). ``simulate``, ``sweep``
+and ``bifurcation`` also take a Kahraman–Singh oscillator file (:mod:`gearjax.cli.oscillator`).
 
 Every subcommand takes ``--out DIR`` (checked before the run), ``--json``, ``--plot`` (figures
 into DIR) and ``--quiet``. User errors — a bad flag, a missing file, an unknown key, a value out

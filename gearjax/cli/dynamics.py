@@ -372,6 +372,10 @@ def cmd_modes(args) -> int:
     need_out_for_plot(args)
     out = prepare_out_dir(args.out) if args.out else None
     source = _source(args)
+    from .oscillator import is_oscillator, not_for_oscillator
+
+    if is_oscillator(source[0]):
+        raise not_for_oscillator("modes")
     if getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
 
         with Progress("modes", total=1, quiet=args.quiet) as prog:  # assembling a whole train takes seconds
@@ -541,6 +545,12 @@ def cmd_simulate(args) -> int:
         raise UserError(f"`--damping-ratio` must lie in [0, 1), got {args.damping_ratio}")
     source = _source(args)
     solver = _solver_settings(args, source[0])
+    from .oscillator import is_oscillator, simulate_oscillator
+
+    if is_oscillator(source[0]):
+        return simulate_oscillator(args, *source, solver, prepare_out_dir(args.out))
+    if args.omega is not None:
+        raise UserError("`--omega` applies to kahraman-singh oscillator files only")
     out = prepare_out_dir(args.out)  # checked (and created) before the run
     overrides = {} if args.damping_ratio is None else {"damping_ratio": args.damping_ratio}
     train = _whole_train(args, source)
@@ -651,6 +661,7 @@ SIMULATE_EPILOG = f"""examples:
   gearjax simulate --preset ngw3-sugar-mill --stage I --out run1 --plot
   gearjax simulate --preset ngw3-sugar-mill --stage I --pin-error-um 1:10 --periods 8 --out run2 --json
   gearjax simulate --preset two-speed-heli --periods 5 --transient 20 --out heli
+  gearjax simulate --preset kahraman-singh-1990 --omega 0.45 --out ks --plot
 
 limits: --periods 1..{MAX_PERIODS}, --transient 0..{MAX_TRANSIENT}, --samples 4..{MAX_SAMPLES},
 --periods × --samples ≤ {MAX_SAVED}; --pin-error-um PLANET in 1..N, |MICRONS| ≤ {MAX_PIN_ERROR_UM:g}.
@@ -695,5 +706,7 @@ def add_subcommands(sub) -> None:
     p.add_argument("--pin-error-um", action="append", metavar="PLANET:MICRONS",
                    help="tangential pin-hole position error of planet PLANET (1..N) in µm, repeatable, e.g. 1:20")
     p.add_argument("--method", choices=["adaptive", "implicit", "fixed"], help="integrator (default adaptive)")
+    p.add_argument("--omega", type=float, help="kahraman-singh oscillator files: excitation frequency Ω = ω/ω_n "
+                                               "(default the file's; ζ, F_m, F_a come from the file)")
     add_output_args(p, out_required=True)
     p.set_defaults(func=cmd_simulate)

@@ -53,6 +53,11 @@ def _stiffness_pair(args):
     if args.preset or args.stage or args.mesh:
         if args.file and args.preset:
             raise UserError("give either PAIR.toml or --preset, not both")
+        if args.preset:
+            from .oscillator import is_oscillator, not_for_oscillator
+
+            if is_oscillator(config.load_preset(args.preset)):
+                raise not_for_oscillator("stiffness")
         if not args.stage or not args.mesh:
             raise UserError("a stage of a system needs --stage NAME and --mesh sun-planet|ring-planet")
         cfg = config.load_preset(args.preset) if args.preset else config.load_toml(args.file)

@@ -1,5 +1,7 @@
 """``gearjax sweep`` and ``gearjax bifurcation``: response and bifurcation diagrams over one
-user-level quantity (input speed, the two-speed train's ω_h, the mesh damping ratio).
+user-level quantity (input speed, the two-speed train's ω_h, the mesh damping ratio; for a
+Kahraman–Singh oscillator file the excitation frequency Ω, by continuation:
+:mod:`gearjax.cli.oscillator`).
 
 How a quantity becomes a sweep. The model is built by the same builders as ``gearjax simulate``
 (a stage of a config or preset with :func:`gearjax.config.stage_model_from_config`, mesh damping
@@ -426,7 +428,28 @@ def _sweep_plot(path: Path, values, facts, metrics, groups) -> str:
     return str(path)
 
 
+def _oscillator_source(args):
+    """(cfg, source) of a Kahraman–Singh oscillator file (swept in Ω by :mod:`.oscillator`), or
+    None; `--omega` and `--direction` are refused for other files."""
+    from .dynamics import _source
+    from .oscillator import is_oscillator
+
+    src = _source(args)
+    if is_oscillator(src[0]):
+        return src
+    for flag, value in (("--omega", args.omega), ("--direction", args.direction)):
+        if value is not None:
+            raise UserError(f"`{flag}` applies to kahraman-singh oscillator files only; sweep a stage or train "
+                            "with --speed-rpm, --omega-h or --damping-ratio")
+    return None
+
+
 def cmd_sweep(args) -> int:
+    osc = _oscillator_source(args)
+    if osc is not None:
+        from .oscillator import sweep_oscillator
+
+        return sweep_oscillator(args, *osc)
     if args.samples < 4:
         raise UserError(f"`--samples` must be ≥ 4, got {args.samples}")
     check = None if args.body is None else (lambda m: _dof_index(m, args.body, "--body"))
@@ -549,6 +572,11 @@ def _bif_plot(path: Path, values, points, motions, facts, output) -> str:
 
 
 def cmd_bifurcation(args) -> int:
+    osc = _oscillator_source(args)
+    if osc is not None:
+        from .oscillator import bifurcation_oscillator
+
+        return bifurcation_oscillator(args, *osc)
     if not (args.rtol > 0) or (args.atol is not None and not args.atol > 0):
         raise UserError("`--rtol` and `--atol` must be > 0")
     if args.samples < 1:
@@ -598,6 +626,11 @@ def _common_args(p, *, periods: int, transient: int):
     g.add_argument("--omega-h", metavar="FROM:TO:N",
                    help="dimensionless mesh frequency ω_h = 2π f_mesh/ω_n (two-speed train)")
     g.add_argument("--damping-ratio", metavar="FROM:TO:N", help="mesh damping ratio ζ in [0, 1) (single stages)")
+    g.add_argument("--omega", metavar="FROM:TO:N",
+                   help="excitation frequency Ω = ω/ω_n (kahraman-singh oscillator files; default the file's "
+                        "[sweep] range): a continuation, each value started from the previous end state")
+    p.add_argument("--direction", choices=["up", "down", "both"],
+                   help="kahraman-singh files: continuation direction(s) (default both: up and down, for jumps)")
     p.add_argument("--periods", type=int, default=periods,
                    help=f"steady-state periods kept per value (default {periods}); the period is the fastest mesh's")
     p.add_argument("--transient", type=int, default=transient, help=f"periods discarded first (default {transient})")
@@ -613,14 +646,14 @@ def _common_args(p, *, periods: int, transient: int):
 
 def add_subcommands(sub) -> None:
     p = sub.add_parser("sweep", help="steady-state response (load sharing, RMS transmission error) over a "
-                                     "swept speed, ω_h or damping ratio")
+                                     "swept speed, ω_h or damping ratio (Ω for the backlash oscillator)")
     _common_args(p, periods=20, transient=200)
     p.add_argument("--samples", type=int, default=16, help="samples per period (default 16)")
     p.add_argument("--body", metavar="DOF", help="also report this dof's vibration amplitude (a dof label, e.g. sun.u)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("bifurcation", help="bifurcation diagram: Poincaré points and motion type over a swept "
-                                           "speed, ω_h or damping ratio")
+                                           "speed, ω_h or damping ratio (Ω for the backlash oscillator)")
     _common_args(p, periods=100, transient=300)
     p.add_argument("--samples", type=int, default=4,
                    help="samples per period integrated and saved (default 4; the Poincaré point is the first)")
