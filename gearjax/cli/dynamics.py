@@ -564,7 +564,9 @@ def cmd_simulate(args) -> int:
     with Progress("simulate", total=2, quiet=args.quiet) as prog:
         cfg, src, model, info = _build(args, source, **overrides)
         if not info.mesh_frequency > 0:
-            raise UserError("the model has no mesh frequency (no tooth numbers or zero speed): cannot simulate")
+            raise UserError("the model has no mesh frequency (no tooth numbers or zero speed): cannot simulate; a "
+                            "lumped stage needs `teeth` in [sun], [ring] and [planet] and a `carrier_speed_rad_s` "
+                            "(lin-parker-1999 is a free-vibration stage: see `gearjax modes`)")
         period = 1.0 / float(info.mesh_frequency)
         st = static.static_load_sharing(model, n_points=solver["samples"], period=period)
         if pins is not None:
