@@ -6,7 +6,8 @@ backlash x'' + 2ζx' + g(x) = F_m + F_a cos Ωτ of :mod:`gearjax.kahraman_singh
 - ``simulate [--omega Ω]``: the steady response at one Ω (the file's by default): mean, range,
   peak-to-peak, RMS and first harmonic of x, the fraction of time in drive contact (x > b), in
   the gap and on the back flank (x < −b), and the amplitudes the two-term harmonic balance
-  (:func:`gearjax.kahraman_singh.harmonic_balance`) predicts at that Ω.
+  (:func:`gearjax.kahraman_singh.harmonic_balance`) of the dead zone predicts at that Ω (not for
+  ``law = "none"``, the linear oscillator; for ``"smooth"`` it is the exact dead zone's).
 - ``sweep [--omega FROM:TO:N] [--direction up|down|both]``: the frequency response by
   continuation (:func:`gearjax.kahraman_singh.frequency_response`: each Ω starts from the end
   state of the previous one, fixed RK4 with 128 steps per period), up and down by default, the
@@ -119,7 +120,8 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
         "peak_to_peak": float(x.max() - x.min()), "rms": float(np.sqrt(np.mean((x - mean) ** 2))),
         "first_harmonic": float(_first_harmonic(x, solver["periods"])),
         "time_fraction": _contact_fractions(x, b),
-        "harmonic_balance_amplitudes": harmonic_balance_at(p["omega"], p),
+        # the harmonic balance is that of the dead zone (law "none" is the linear oscillator)
+        "harmonic_balance_amplitudes": None if p["law"] == "none" else harmonic_balance_at(p["omega"], p),
         "status": int(np.asarray(res.status)),
     }
     np.savez(out / "simulation.npz", t=np.asarray(res.ts), x=x, xdot=v)
@@ -133,7 +135,7 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
         _print_json(summary)
     elif not args.quiet:
         tf = summary["time_fraction"]
-        hb = ", ".join(f"{a:.4g}" for a in summary["harmonic_balance_amplitudes"]) or "none"
+        hb = ", ".join(f"{a:.4g}" for a in summary["harmonic_balance_amplitudes"] or []) or "none"
         print(f"Kahraman–Singh oscillator at Ω = {p['omega']:g} (ζ = {p['zeta']:g}, F_m = {fm:g}, "
               f"F_a = {p['f_alt']:g}, b = {b:g}):")
         print(f"  x: mean {mean:.5g}, range [{summary['x_min']:.5g}, {summary['x_max']:.5g}], first harmonic "
@@ -284,10 +286,11 @@ def _sweep_plot(path, om, metrics, band, p) -> str:
     ax[0].set_xlabel("Ω = ω/ω_n")
     ax[0].set_ylabel("peak-to-peak x / b")
     ax[0].legend(fontsize=8)
-    a = np.linspace(1e-3 * b, 1.2 * max(max(metrics[d]["first_harmonic"]) for d in metrics) + 1e-3 * b, 4000)
-    hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]), backlash=b)
-    ax[1].plot(hb["omega_low"], a, "k-", lw=1, label="harmonic balance (every branch)")
-    ax[1].plot(hb["omega_high"], a, "k-", lw=1)
+    if p["law"] != "none":  # the dead zone's harmonic balance
+        a = np.linspace(1e-3 * b, 1.2 * max(max(metrics[d]["first_harmonic"]) for d in metrics) + 1e-3 * b, 4000)
+        hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]), backlash=b)
+        ax[1].plot(hb["omega_low"], a, "k-", lw=1, label="harmonic balance (every branch)")
+        ax[1].plot(hb["omega_high"], a, "k-", lw=1)
     ax[1].set_xlim(om.min(), om.max())
     ax[1].set_xlabel("Ω = ω/ω_n")
     ax[1].set_ylabel("first-harmonic amplitude / b")
