@@ -218,6 +218,18 @@ def _continuations(args, cfg, *, n_per_period: int, label: str):
     return out, p, om, runs, inputs, time.perf_counter() - t0
 
 
+def _save(out, name: str, arrays: dict, inputs: dict, summary: dict, plot) -> list[str]:
+    """NAME.npz (the arrays), NAME.png (`plot(path)`, if given) and NAME.json (the inputs and the
+    summary, whose "files" lists all three); returns the file list."""
+    np.savez(out / f"{name}.npz", **arrays)
+    files = [str(out / f"{name}.npz"), str(out / f"{name}.json")]
+    if plot is not None:
+        files.append(plot(out / f"{name}.png"))
+    summary["files"] = files
+    write_json(out / f"{name}.json", run_record(inputs, summary))
+    return files
+
+
 def _band(om, runs) -> list[float] | None:
     if "up" not in runs or "down" not in runs:
         return None
@@ -245,12 +257,8 @@ def sweep_oscillator(args, cfg, src) -> int:
     band = _band(om, runs)
     summary = {"quantity": "omega", "unit": "ω/ω_n", "values": om.tolist(), "directions": list(runs),
                "branches_differ": band, "wall_sweep_s": wall, **metrics}
-    np.savez(out / "sweep.npz", **arrays)
-    files = [str(out / "sweep.npz"), str(out / "sweep.json")]
-    if args.plot:
-        files.append(_sweep_plot(out / "sweep.png", om, metrics, band, p))
-    summary["files"] = files
-    write_json(out / "sweep.json", run_record(inputs, summary))
+    files = _save(out, "sweep", arrays, inputs, summary,
+                  (lambda path: _sweep_plot(path, om, metrics, band, p)) if args.plot else None)
     if args.json:
         _print_json(summary)
     elif not args.quiet:
@@ -322,12 +330,8 @@ def bifurcation_oscillator(args, cfg, src) -> int:
         arrays[f"{d}_poincare"] = pts
         arrays[f"{d}_status"] = r["status"]
         summary[d] = {"motion": kinds, "status": r["status"].tolist()}
-    np.savez(out / "bifurcation.npz", **arrays)
-    files = [str(out / "bifurcation.npz"), str(out / "bifurcation.json")]
-    if args.plot:
-        files.append(_bifurcation_plot(out / "bifurcation.png", om, arrays, runs, p))
-    summary["files"] = files
-    write_json(out / "bifurcation.json", run_record(inputs, summary))
+    files = _save(out, "bifurcation", arrays, inputs, summary,
+                  (lambda path: _bifurcation_plot(path, om, arrays, runs, p)) if args.plot else None)
     if args.json:
         _print_json(summary)
     elif not args.quiet:
