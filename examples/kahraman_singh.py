@@ -5,8 +5,8 @@ x'' + 2ζx' + g(x) = F_m + F_a cos Ωt, g the dead zone of half-gap b = 1 (dimen
 ω_n, length by the half-gap). Continuation in Ω up and down (gearjax.sweep.continuation, RK4 with
 128 steps per period), peak-to-peak and RMS of x; the exact and describing-function backbones of
 the free undamped oscillator, with the response amplitude (x_max − x_min)/2 read against Ω; and
-the two-term harmonic-balance curve (the paper's method, every branch) against the first harmonic
-of the integrated response.
+the two-term harmonic-balance curve (the paper's method, every branch, unstable ones dashed)
+against the first harmonic of the integrated response.
 
     python examples/kahraman_singh.py --out DIR
 """
@@ -88,8 +88,12 @@ def main(argv=None):
     ax[1].set_ylabel("amplitude A / b")
     ax[1].set_title("Backbone of the free dead-zone oscillator")
     ax[1].legend(fontsize=8)
-    ax[2].plot(hb["omega_low"], a_hb, "k-", lw=1, label="harmonic balance, x ≈ m + a cos(Ωt − φ)")
-    ax[2].plot(hb["omega_high"], a_hb, "k-", lw=1)
+    for side in ("low", "high"):  # stable steady states of the averaged equations solid, unstable dashed
+        st = hb[f"stable_{side}"]
+        ax[2].plot(np.where(st, hb[f"omega_{side}"], np.nan), a_hb, "k-", lw=1,
+                   label="harmonic balance x ≈ m + a cos(Ωt − φ), stable" if side == "low" else None)
+        ax[2].plot(np.where(~st, hb[f"omega_{side}"], np.nan), a_hb, "k--", lw=0.8,
+                   label="harmonic balance, unstable" if side == "low" else None)
     ax[2].plot(om, first["up"], "o", ms=3, label="integrated, up: first harmonic")
     ax[2].plot(om, first["down"], "s", ms=3, mfc="none", label="integrated, down")
     ax[2].set_xlim(om.min(), om.max())
@@ -114,7 +118,8 @@ def main(argv=None):
         "backbone": {"A_over_b": Ab.tolist(), "exact": exact_backbone(Ab, b).tolist(),
                      "describing_function": describing_function_backbone(Ab, b).tolist()},
         "harmonic_balance": {k: [None if not np.isfinite(v) else float(v) for v in hb[k][::20]]
-                             for k in ("amplitude", "mean", "omega_low", "omega_high")},
+                             for k in ("amplitude", "mean", "omega_low", "omega_high")}
+        | {k: hb[k][::20].tolist() for k in ("stable_low", "stable_high")},
         "first_harmonic": {k: v.tolist() for k, v in first.items()},
         "runtime_s": time.perf_counter() - t0,
     }

@@ -203,9 +203,22 @@ def harmonic_balance(amplitudes, *, zeta: float, f_mean: float, f_alt: float, ba
 
     Returns numpy arrays over `amplitudes`: "amplitude" a, "mean" m (N₀(m, a) = F_m), "omega_low"
     and "omega_high" (the two roots Ω of the quadratic in Ω², below and above the peak; NaN where
-    the amplitude is not reached at any Ω), and "stiffness" A₁/a (the equivalent stiffness; its
-    square root is the backbone frequency). With F_m > 0 and a < F_m the teeth keep contact and
-    a = F_a/|1 − Ω² + 2iζΩ| exactly; with ``zeta = f_alt = 0`` both frequencies are the backbone."""
+    the amplitude is not reached at any Ω), "stiffness" κ = A₁/a (the equivalent stiffness; its
+    square root is the backbone frequency), and "stable_low", "stable_high" (whether each root is
+    a stable steady state of the averaged equations; False where the root is NaN). With F_m > 0
+    and a < F_m the teeth keep contact and a = F_a/|1 − Ω² + 2iζΩ| exactly; with
+    ``zeta = f_alt = 0`` both frequencies are the backbone.
+
+    Stability: first-order averaging of y'' + 2ζy' + κ(a) y = F_a cos Ωt, y = a cos(Ωt − φ)
+    (Nayfeh & Mook 1979, *Nonlinear Oscillations*, §4.1, with the mean m following a
+    adiabatically), gives a' = −ζa + (F_a/2Ω) sin φ and aφ' = [(Ω² − κ)a + F_a cos φ]/(2Ω). At a
+    steady state the Jacobian has trace −2ζ and determinant
+
+        det = [4ζ²Ω² + (Ω² − κ)² − (Ω² − κ) a κ′(a)] / (4Ω²) = (∂G/∂a) / (8Ω²a),
+
+    G(a, Ω) = a²[(κ − Ω²)² + 4ζ²Ω²] = F_a²: with ζ > 0 a steady state is stable where det > 0 and a
+    saddle where det < 0, the sign changing at the folds (vertical tangents) of the response curve.
+    κ′ (through m(a) as well) is a central difference with step 1e-6 a."""
     for name, val in (("zeta", zeta), ("f_mean", f_mean), ("f_alt", f_alt), ("backlash", backlash)):
         if not math.isfinite(float(val)):
             raise ValueError(f"`{name}` must be finite; got {val!r}.")
@@ -225,7 +238,17 @@ def harmonic_balance(amplitudes, *, zeta: float, f_mean: float, f_alt: float, ba
     with np.errstate(invalid="ignore"):
         om_lo = np.where(s_lo >= 0, np.sqrt(np.abs(s_lo)), np.nan)
         om_hi = np.where(s_hi >= 0, np.sqrt(np.abs(s_hi)), np.nan)
-    return {"amplitude": a, "mean": m, "omega_low": om_lo, "omega_high": om_hi, "stiffness": kappa}
+    h = 1e-6 * a
+    k_plus, k_minus = (dead_zone_harmonics(_mean_for_load(aa, float(f_mean), b), aa, b)[1] / aa
+                       for aa in (a + h, a - h))
+    dkappa = (k_plus - k_minus) / (2.0 * h)
+
+    def stable(om):
+        det4 = 4.0 * zeta**2 * om**2 + (om**2 - kappa) ** 2 - (om**2 - kappa) * a * dkappa  # 4Ω²·det
+        return np.isfinite(om) & (det4 > 0)
+
+    return {"amplitude": a, "mean": m, "omega_low": om_lo, "omega_high": om_hi, "stiffness": kappa,
+            "stable_low": stable(om_lo), "stable_high": stable(om_hi)}
 
 
 def linear_response(t, *, zeta: float, f_mean: float, f_alt: float, omega: float, backlash: float = 1.0):

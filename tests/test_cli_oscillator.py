@@ -44,7 +44,8 @@ def test_simulate_in_permanent_contact_is_the_linear_solution(capsys, tmp_path):
     # 32 samples per period: the sampled extremes lie within half a sample (π/32 in phase) of the peaks
     assert 2 * amp * math.cos(math.pi / 32) <= s["peak_to_peak"] <= 2 * amp * (1 + 1e-6)
     assert s["time_fraction"] == {"drive_contact": 1.0, "gap": 0.0, "back_contact": 0.0}
-    assert s["harmonic_balance_amplitudes"] == pytest.approx([amp], rel=1e-6)
+    (hb,) = s["harmonic_balance"]
+    assert hb["amplitude"] == pytest.approx(amp, rel=1e-6) and hb["stable"]
     rec = json.loads((tmp_path / "o" / "simulation.json").read_text())
     assert rec["inputs"]["parameters"]["f_mean"] == 1.5 and rec["inputs"]["parameters"]["omega"] == 1.2
     assert rec["gearjax_version"]
@@ -72,8 +73,8 @@ def test_sweep_up_and_down_show_the_jump_band(capsys, tmp_path):
     p = {"zeta": 0.05, "f_mean": 0.1, "f_alt": 0.1, "backlash": 1.0}
     for w, a in zip(om, s["up"]["first_harmonic"]):
         if w >= 0.6:
-            (a_hb,) = harmonic_balance_at(float(w), p)
-            assert a_hb == pytest.approx(a, rel=0.025)
+            (hb,) = harmonic_balance_at(float(w), p)
+            assert hb["amplitude"] == pytest.approx(a, rel=0.025) and hb["stable"]
     rec = json.loads((tmp_path / "s" / "sweep.json").read_text())
     assert rec["inputs"]["steps_per_period"] == 128 and rec["inputs"]["omega"] == pytest.approx(om.tolist())
     assert (tmp_path / "s" / "sweep.png").exists()

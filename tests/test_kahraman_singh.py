@@ -188,3 +188,33 @@ def test_harmonic_balance_against_the_integrated_response(preset_sweeps):
     assert 0.25 < lo < 0.29 and 0.55 < hi_f < 0.59, folds
     differ = om[np.abs(up["p2p"] - down["p2p"]) > 1e-3]
     assert lo < differ.min() and differ.max() < hi_f, (differ, folds)
+
+
+def test_harmonic_balance_stability_changes_at_the_folds_and_matches_integration(preset_sweeps):
+    """The averaged equations' stability: it changes sign exactly at the folds of the response curve
+    (where dΩ/da = 0) or where two roots meet; at Ω = 0.45, inside the jump band, the balance has
+    three steady states, small and large stable and the middle one a saddle, and the integrated up
+    and down sweeps sit near the small and the large one (measured first harmonic 0.146 against
+    0.175, −16 %, and 1.499 against 1.554, −3.5 %: the first-harmonic approximation at a few b)."""
+    om, up, down, p = preset_sweeps
+    a = np.linspace(0.005, 4.0, 8000)
+    hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"])
+    for side in ("low", "high"):
+        w, st = hb[f"omega_{side}"], hb[f"stable_{side}"]
+        fin = np.isfinite(w)
+        change = np.flatnonzero((st[1:] != st[:-1]) & fin[1:] & fin[:-1])
+        d = np.sign(np.diff(w))
+        fold = np.flatnonzero((d[:-1] != d[1:]) & np.isfinite(d[:-1]) & np.isfinite(d[1:])) + 1
+        ends = np.flatnonzero(fin[1:] != fin[:-1])  # where the roots appear or meet
+        for i in change:
+            assert np.min(np.abs(np.concatenate([fold, ends]) - i)) <= 2, (side, a[i])
+        assert len(change) >= 2
+    from gearjax.cli.oscillator import harmonic_balance_at
+
+    states = harmonic_balance_at(0.45, p)
+    assert [e["stable"] for e in states] == [True, False, True]
+    x = {d: np.asarray(r["sweep"].q[:, :, 0]) for d, r in (("up", up), ("down", down))}
+    i = int(np.argmin(np.abs(om - 0.45)))
+    first = {d: 2 * np.abs(np.fft.rfft(v[i]))[8] / v.shape[1] for d, v in x.items()}
+    assert first["up"] == pytest.approx(states[0]["amplitude"], rel=0.2)
+    assert first["down"] == pytest.approx(states[2]["amplitude"], rel=0.2)

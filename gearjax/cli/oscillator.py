@@ -6,7 +6,8 @@ backlash x'' + 2ζx' + g(x) = F_m + F_a cos Ωτ of :mod:`gearjax.kahraman_singh
 - ``simulate [--omega Ω]``: the steady response at one Ω (the file's by default): mean, range,
   peak-to-peak, RMS and first harmonic of x, the fraction of time in drive contact (x > b), in
   the gap and on the back flank (x < −b), and the amplitudes the two-term harmonic balance
-  (:func:`gearjax.kahraman_singh.harmonic_balance`) of the dead zone predicts at that Ω (not for
+  (:func:`gearjax.kahraman_singh.harmonic_balance`) of the dead zone predicts at that Ω, each
+  with its stability (not for
   ``law = "none"``, the linear oscillator; for ``"smooth"`` it is the exact dead zone's).
 - ``sweep [--omega FROM:TO:N] [--direction up|down|both]``: the frequency response by
   continuation (:func:`gearjax.kahraman_singh.frequency_response`: each Ω starts from the end
@@ -50,22 +51,26 @@ def _check_omega(values, flag: str) -> None:
         raise UserError(f"`{flag}` must lie in (0, 100] (Ω = ω/ω_n, dimensionless), got {v.min():g}..{v.max():g}")
 
 
-def harmonic_balance_at(omega: float, p: dict) -> list[float]:
-    """First-harmonic amplitudes a (in b) that the two-term harmonic balance gives at `omega`
-    (every branch, ascending): where either root Ω(a) of :func:`gearjax.kahraman_singh.harmonic_balance`
-    crosses `omega` on a dense amplitude grid, refined by linear interpolation."""
+def harmonic_balance_at(omega: float, p: dict) -> list[dict]:
+    """The steady states the two-term harmonic balance gives at `omega`, ascending in amplitude:
+    ``{"amplitude": a (in b), "stable": bool}`` where either root Ω(a) of
+    :func:`gearjax.kahraman_singh.harmonic_balance` crosses `omega` on a dense amplitude grid
+    (refined by linear interpolation; the stability of the averaged equations at the nearer grid
+    point)."""
     from ..kahraman_singh import harmonic_balance
 
     b = p["backlash"]
     a = np.geomspace(1e-4 * b, 50.0 * b, 20001)
     hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]), backlash=b)
     out = []
-    for key in ("omega_low", "omega_high"):
-        d = hb[key] - omega
+    for side in ("low", "high"):
+        d = hb[f"omega_{side}"] - omega
         ok = np.isfinite(d[:-1]) & np.isfinite(d[1:]) & (np.sign(d[:-1]) != np.sign(d[1:]))
         for i in np.flatnonzero(ok):
-            out.append(float(a[i] + (a[i + 1] - a[i]) * d[i] / (d[i] - d[i + 1])))
-    return sorted(out)
+            t = d[i] / (d[i] - d[i + 1])
+            out.append({"amplitude": float(a[i] + (a[i + 1] - a[i]) * t),
+                        "stable": bool(hb[f"stable_{side}"][i if t < 0.5 else i + 1])})
+    return sorted(out, key=lambda e: e["amplitude"])
 
 
 def _first_harmonic(x: np.ndarray, n_periods: int) -> np.ndarray:
@@ -121,7 +126,7 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
         "first_harmonic": float(_first_harmonic(x, solver["periods"])),
         "time_fraction": _contact_fractions(x, b),
         # the harmonic balance is that of the dead zone (law "none" is the linear oscillator)
-        "harmonic_balance_amplitudes": None if p["law"] == "none" else harmonic_balance_at(p["omega"], p),
+        "harmonic_balance": None if p["law"] == "none" else harmonic_balance_at(p["omega"], p),
         "status": int(np.asarray(res.status)),
     }
     np.savez(out / "simulation.npz", t=np.asarray(res.ts), x=x, xdot=v)
@@ -135,7 +140,8 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
         _print_json(summary)
     elif not args.quiet:
         tf = summary["time_fraction"]
-        hb = ", ".join(f"{a:.4g}" for a in summary["harmonic_balance_amplitudes"] or []) or "none"
+        hb = ", ".join(f"{e['amplitude']:.4g} ({'stable' if e['stable'] else 'unstable'})"
+                       for e in summary["harmonic_balance"] or []) or "none"
         print(f"Kahraman–Singh oscillator at Ω = {p['omega']:g} (ζ = {p['zeta']:g}, F_m = {fm:g}, "
               f"F_a = {p['f_alt']:g}, b = {b:g}):")
         print(f"  x: mean {mean:.5g}, range [{summary['x_min']:.5g}, {summary['x_max']:.5g}], first harmonic "
@@ -274,6 +280,15 @@ def sweep_oscillator(args, cfg, src) -> int:
     return 0
 
 
+def _plot_branches(ax, hb, a) -> None:
+    """The harmonic-balance curve on `ax`: stable steady states solid, unstable ones dashed."""
+    for side in ("low", "high"):
+        w = hb[f"omega_{side}"]
+        st = hb[f"stable_{side}"]
+        ax.plot(np.where(st, w, np.nan), a, "k-", lw=1, label="harmonic balance, stable" if side == "low" else None)
+        ax.plot(np.where(~st, w, np.nan), a, "k--", lw=0.8, label="harmonic balance, unstable" if side == "low" else None)
+
+
 def _sweep_plot(path, om, metrics, band, p) -> str:
     import matplotlib
 
@@ -297,8 +312,7 @@ def _sweep_plot(path, om, metrics, band, p) -> str:
     if p["law"] != "none":  # the dead zone's harmonic balance
         a = np.linspace(1e-3 * b, 1.2 * max(max(metrics[d]["first_harmonic"]) for d in metrics) + 1e-3 * b, 4000)
         hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]), backlash=b)
-        ax[1].plot(hb["omega_low"], a, "k-", lw=1, label="harmonic balance (every branch)")
-        ax[1].plot(hb["omega_high"], a, "k-", lw=1)
+        _plot_branches(ax[1], hb, a)
     ax[1].set_xlim(om.min(), om.max())
     ax[1].set_xlabel("Ω = ω/ω_n")
     ax[1].set_ylabel("first-harmonic amplitude / b")
