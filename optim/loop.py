@@ -81,6 +81,28 @@ class OptimisationRun:
     method: str = "adam"
     starts: list[dict] = dataclasses.field(default_factory=list)
 
+    @classmethod
+    def best_of(cls, runs: "list[OptimisationRun]") -> "OptimisationRun":
+        """One run for a multi-start (:func:`multistart`): the best run's optimum, the first run's
+        initial objective, every run's history (entries tagged with their ``start`` index, ``step``
+        counting the evaluations of all starts), the evaluations summed, one summary per start in
+        `starts`."""
+        if not runs:
+            raise OptimisationInputError("best_of: no runs")
+        i = min(range(len(runs)), key=lambda k: runs[k].objective)
+        history, summaries = [], []
+        for k, r in enumerate(runs):
+            for h in r.history:
+                history.append({**h, "step": len(history), "start": k})
+            summaries.append({"start": r.history[0]["values"], "values": r.values, "objective": r.objective,
+                              "runs": r.evaluations, "stopped": r.stopped, "at_bounds": r.at_bounds})
+        b = runs[i]
+        return cls(values=b.values, objective=b.objective, initial_objective=runs[0].initial_objective,
+                   history=history, evaluations=len(history),
+                   stopped=b.stopped if len(runs) == 1 else f"start {i + 1} of {len(runs)}: {b.stopped}",
+                   seconds=max(r.seconds for r in runs), gradient_mode=b.gradient_mode, at_bounds=b.at_bounds,
+                   method=b.method, starts=summaries)
+
     def save(self, path, problem: Problem, *, extra: dict | None = None) -> Path:
         """JSON with the problem's config (:meth:`Problem.describe`), the gearjax version, the
         optimum and the history."""
@@ -170,10 +192,12 @@ def optimise(problem: Problem, *, steps: int = 20, optimizer: optax.GradientTran
 
 
 def multistart(problem: Problem, starts, *, steps: int = 20, optimizer: optax.GradientTransformation | None = None,
-               learning_rate: float = 0.2, progress: bool = False) -> list[OptimisationRun]:
+               learning_rate: float = 0.2, progress: bool | Callable = False) -> list[OptimisationRun]:
     """Run :func:`optimise` from several physical `starts` (K, n) at once: the objective, its
     gradient and the optax update are ``vmap``-ed over the starts (one compiled program). Same
-    iterates as running the starts one by one (tests)."""
+    iterates as running the starts one by one (tests). `progress`: print a line per step, or a
+    callable receiving ``{"step": k, "objectives": [...]}``; :meth:`OptimisationRun.best_of`
+    makes one run of the result."""
     starts = np.atleast_2d(np.asarray(starts, dtype=float))
     if starts.shape[1] != problem.n:
         raise OptimisationInputError(f"`starts` must be (K, {problem.n}), got {starts.shape}")
@@ -196,7 +220,9 @@ def multistart(problem: Problem, starts, *, steps: int = 20, optimizer: optax.Gr
             _check_finite(k, vals[i], grads[i], problem, z[i])
             hist[i].append({"step": k, "objective": float(vals[i]), "grad_norm": float(jnp.linalg.norm(grads[i])),
                             "values": values_dict(problem.variables, problem.physical(z[i]))})
-        if progress:
+        if callable(progress):
+            progress({"step": k, "objectives": [float(v) for v in np.asarray(vals)]})
+        elif progress:
             print(f"[multistart] step {k}/{steps}  objectives {np.asarray(vals)}", flush=True)
         if k == steps:
             break

@@ -219,7 +219,8 @@ def test_cli_optimise_newton_multistart_saves_every_start_and_resimulates(capsys
     """`gearjax optimise --method newton --starts 2` on the quasi-static objective of the carrier
     support (the path through spec, problem, box_newton and save is the dynamic one's): three starts
     run to their own stopping rule, the best is reported and saved with every start, and the saved
-    optimum re-evaluated from its config gives the reported objective."""
+    optimum re-evaluated from its config gives the reported objective; the same with Adam, whose
+    starts run together under vmap."""
     import json
 
     from gearjax.cli import main
@@ -237,9 +238,18 @@ def test_cli_optimise_newton_multistart_saves_every_start_and_resimulates(capsys
     assert saved["method"] == "projected-newton" and len(saved["starts"]) == 3
     obj, again = reproduce(doc["result"])
     assert obj == doc["final_objective"] and again == pytest.approx(obj, rel=1e-12)
-    rc = main(["optimise", "--preset", "ngw3-sugar-mill", "--vars", "carrier.radial_stiffness=3e9:1e7:1e10",
-               "--starts", "2", "--out", str(tmp_path / "o")])
-    assert rc == 2 and "--method newton" in capsys.readouterr().err
+    # Adam from the same three starts, together under vmap: the best of them is kept and saved
+    rc = main(["optimise", "--preset", "ngw3-sugar-mill", "--stage", "I", "--vars",
+               "carrier.radial_stiffness=3e9:1e7:1e10", "--objective", "static_lsc", "--starts", "2", "--steps", "2",
+               "--out", str(tmp_path / "a"), "--json"])
+    assert rc == 0
+    adam = json.loads(capsys.readouterr().out)
+    assert adam["method"] == "adam" and len(adam["starts"]) == 3 and adam["evaluations"] == 9
+    assert adam["final_objective"] == min(s["objective"] for s in adam["starts"])
+    assert [s["values"] for s in adam["starts"]][1:] != [s["values"] for s in doc["starts"]][1:]  # own optima
+    assert adam["initial_objective"] == pytest.approx(doc["initial_objective"], rel=1e-12)  # the same first start
+    obj, again = reproduce(adam["result"])
+    assert again == pytest.approx(obj, rel=1e-12)
 
 
 def test_cli_optimise_bad_variables_are_one_line_errors(capsys, tmp_path):

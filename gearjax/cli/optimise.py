@@ -15,7 +15,8 @@ EPILOG = """variables (--vars, comma separated): PATH=START:LOWER:UPPER or PATH=
 objectives (--objective): dynamic_lsc, static_lsc, peak_to_peak_force, dynamic_factor, rms_te
 
 methods (--method):
-  adam    optax Adam on sigmoid-bounded variables, --steps updates (default 10)
+  adam    optax Adam on sigmoid-bounded variables, --steps updates (default 10); with --starts K the
+          start and K random starts (--seed) run together under vmap, the best is kept
   newton  projected Newton on the exact gradient and Hessian in the bounds (reaches an optimum on a
           bound exactly), at most --steps runs per start (default 60), from the start and then
           --starts random starts (--seed): a multi-start for a multimodal objective
@@ -45,8 +46,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--steps", type=int, default=None,
                    help="adam: optimiser steps, 0..1000 (default 10); newton: runs per start, 1..1000 (default 60)")
     p.add_argument("--starts", type=int, default=0,
-                   help="newton: random starts after the given one, 0..100 (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="newton: seed of the random starts (default 0)")
+                   help="random starts after the given one, 0..100 (default 0; adam runs them together under vmap)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
     p.add_argument("--learning-rate", type=float, default=0.2, help="Adam step on the unconstrained variables")
     p.add_argument("--pin-error-um", type=float, default=20.0,
                    help="tangential pin-hole error of planet 1 [µm] (default 20; 0 for none)")
@@ -76,8 +77,6 @@ def cmd_optimise(args) -> int:
                         f"got {args.steps}")
     if not 0 <= args.starts <= 100:
         raise UserError(f"`--starts` must be an integer in [0, 100], got {args.starts}")
-    if args.starts and not newton:
-        raise UserError("`--starts` needs `--method newton` (the optax loop's multi-start is optim.loop.multistart)")
     if args.objective not in OBJECTIVES or args.objective == "vibration_amplitude":
         raise UserError(f"`--objective` {args.objective!r} unknown; valid: "
                         f"{sorted(k for k in OBJECTIVES if k != 'vibration_amplitude')}")
@@ -108,6 +107,17 @@ def cmd_optimise(args) -> int:
                 run = box_newton(problem, random_starts=args.starts, seed=args.seed, max_runs=args.steps,
                                  progress=lambda e: prog.update(note=f"start {e['start'] + 1}/{args.starts + 1} "
                                                                      f"objective {e['objective']:.10g}"))
+        elif args.starts:
+            from optim.loop import OptimisationRun, multistart
+            from optim.newton import random_fractions
+
+            starts = [[v.start_ for v in problem.variables]]
+            starts += [[float(v.from_fraction(u)) for v, u in zip(problem.variables, row)]
+                       for row in random_fractions(problem.n, args.starts, args.seed)]
+            with Progress("optimise", total=args.steps + 1, quiet=args.quiet or args.json) as prog:
+                runs = multistart(problem, starts, steps=args.steps, learning_rate=args.learning_rate,
+                                  progress=lambda e: prog.update(note=f"best objective {min(e['objectives']):.6g}"))
+            run = OptimisationRun.best_of(runs)
         else:
             with Progress("optimise", total=args.steps + 1, quiet=args.quiet or args.json) as prog:
                 run = optimise(problem, steps=args.steps, learning_rate=args.learning_rate,
@@ -118,14 +128,14 @@ def cmd_optimise(args) -> int:
     res = {"initial_objective": run.initial_objective, "final_objective": run.objective, "variables": run.values,
            "evaluations": run.evaluations, "gradient_mode": run.gradient_mode, "at_bounds": run.at_bounds,
            "method": run.method, "result": str(path)}
-    if newton:
+    if run.starts:
         res["starts"] = [{"objective": s["objective"], "runs": s["runs"], "values": s["values"],
                           "at_bounds": s["at_bounds"]} for s in run.starts]
     if args.json:
         _print_json(res)
     elif not args.quiet:
         print(f"objective {run.initial_objective:.6g} → {run.objective:.6g} in {run.evaluations} evaluations"
-              + (f" ({len(run.starts)} starts)" if newton else ""))
+              + (f" ({len(run.starts)} starts)" if run.starts else ""))
         for k, v in run.values.items():
             print(f"  {k} = {v:.6g}" + (f"  (at its {run.at_bounds[k]} bound)" if k in run.at_bounds else ""))
         print(f"result: {path}")
