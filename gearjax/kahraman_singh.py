@@ -79,6 +79,7 @@ __all__ = [
     "frequency_response",
     "dead_zone_harmonics",
     "harmonic_balance",
+    "harmonic_balance_states",
     "OMEGA_LEAVES",
     "PRESET_NAME",
 ]
@@ -249,6 +250,28 @@ def harmonic_balance(amplitudes, *, zeta: float, f_mean: float, f_alt: float, ba
 
     return {"amplitude": a, "mean": m, "omega_low": om_lo, "omega_high": om_hi, "stiffness": kappa,
             "stable_low": stable(om_lo), "stable_high": stable(om_hi)}
+
+
+def harmonic_balance_states(omega: float, *, zeta: float, f_mean: float, f_alt: float, backlash: float = 1.0,
+                            n_grid: int = 20001) -> list[dict]:
+    """The steady states of :func:`harmonic_balance` at one `omega`, ascending in amplitude:
+    ``{"amplitude": a, "mean": m, "stable": bool}`` where either root Ω(a) crosses `omega` on a
+    geometric grid of `n_grid` amplitudes from 1e-4 b to 50 b (refined by linear interpolation;
+    the stability of the nearer grid point)."""
+    b = float(backlash)
+    a = np.geomspace(1e-4 * b, 50.0 * b, int(n_grid))
+    hb = harmonic_balance(a, zeta=zeta, f_mean=f_mean, f_alt=f_alt, backlash=b)
+    out = []
+    for side in ("low", "high"):
+        d = hb[f"omega_{side}"] - float(omega)
+        ok = np.isfinite(d[:-1]) & np.isfinite(d[1:]) & (np.sign(d[:-1]) != np.sign(d[1:]))
+        for i in np.flatnonzero(ok):
+            t = d[i] / (d[i] - d[i + 1])
+            j = i if t < 0.5 else i + 1
+            out.append({"amplitude": float(a[i] + (a[i + 1] - a[i]) * t),
+                        "mean": float(hb["mean"][i] + (hb["mean"][i + 1] - hb["mean"][i]) * t),
+                        "stable": bool(hb[f"stable_{side}"][j])})
+    return sorted(out, key=lambda e: e["amplitude"])
 
 
 def linear_response(t, *, zeta: float, f_mean: float, f_alt: float, omega: float, backlash: float = 1.0):

@@ -29,6 +29,7 @@ from gearjax.kahraman_singh import (
     exact_backbone,
     frequency_response,
     harmonic_balance,
+    harmonic_balance_states,
     kahraman_singh,
     linear_response,
     load_kahraman_singh_preset,
@@ -209,9 +210,7 @@ def test_harmonic_balance_stability_changes_at_the_folds_and_matches_integration
         for i in change:
             assert np.min(np.abs(np.concatenate([fold, ends]) - i)) <= 2, (side, a[i])
         assert len(change) >= 2
-    from gearjax.cli.oscillator import harmonic_balance_at
-
-    states = harmonic_balance_at(0.45, p)
+    states = harmonic_balance_states(0.45, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"])
     assert [e["stable"] for e in states] == [True, False, True]
     x = {d: np.asarray(r["sweep"].q[:, :, 0]) for d, r in (("up", up), ("down", down))}
     i = int(np.argmin(np.abs(om - 0.45)))

@@ -52,25 +52,11 @@ def _check_omega(values, flag: str) -> None:
 
 
 def harmonic_balance_at(omega: float, p: dict) -> list[dict]:
-    """The steady states the two-term harmonic balance gives at `omega`, ascending in amplitude:
-    ``{"amplitude": a (in b), "stable": bool}`` where either root Ω(a) of
-    :func:`gearjax.kahraman_singh.harmonic_balance` crosses `omega` on a dense amplitude grid
-    (refined by linear interpolation; the stability of the averaged equations at the nearer grid
-    point)."""
-    from ..kahraman_singh import harmonic_balance
+    """:func:`gearjax.kahraman_singh.harmonic_balance_states` at `omega` for the file's parameters `p`."""
+    from ..kahraman_singh import harmonic_balance_states
 
-    b = p["backlash"]
-    a = np.geomspace(1e-4 * b, 50.0 * b, 20001)
-    hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]), backlash=b)
-    out = []
-    for side in ("low", "high"):
-        d = hb[f"omega_{side}"] - omega
-        ok = np.isfinite(d[:-1]) & np.isfinite(d[1:]) & (np.sign(d[:-1]) != np.sign(d[1:]))
-        for i in np.flatnonzero(ok):
-            t = d[i] / (d[i] - d[i + 1])
-            out.append({"amplitude": float(a[i] + (a[i + 1] - a[i]) * t),
-                        "stable": bool(hb[f"stable_{side}"][i if t < 0.5 else i + 1])})
-    return sorted(out, key=lambda e: e["amplitude"])
+    return harmonic_balance_states(omega, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]),
+                                   backlash=p["backlash"])
 
 
 def _first_harmonic(x: np.ndarray, n_periods: int) -> np.ndarray:
