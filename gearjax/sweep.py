@@ -723,7 +723,7 @@ def continuation(
     *,
     direction: str = "up",
     method: str = "fixed",
-    progress: bool = False,
+    progress: bool | Callable = False,
     step_grid: int | None = 4,
     **simulate_kwargs,
 ) -> SweepResult:
@@ -744,7 +744,8 @@ def continuation(
     The restart is in phase: a window ends after whole periods of the previous value's period and
     the next run starts at t = 0, which is the same mesh phase when the period is the mesh period
     (the default). Values are sorted by their first column for (S, k) values (by the first element
-    of the first leaf for per-leaf tuples).
+    of the first leaf for per-leaf tuples). `progress`: a line per value on stderr, or a callable
+    receiving (values done, values in all, status of the last).
     """
     if direction not in ("up", "down"):
         raise ValueError(f"`direction` must be 'up' or 'down'; got {direction!r}.")
@@ -780,7 +781,9 @@ def continuation(
                            progress=False, step_grid=step_grid)
         res = pc[0][1]
         spp_all[i] = spp[0]
-        if progress:
+        if callable(progress):
+            progress(j + 1, S, int(res.status[0]))
+        elif progress:
             print(f"continuation ({direction}) {j + 1}/{S}: value {_describe(v, i)}, "
                   f"status {int(res.status[0])}", file=sys.stderr, flush=True)
         pieces.append((np.array([i]), res))

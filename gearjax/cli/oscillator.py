@@ -198,12 +198,18 @@ def _continuations(args, cfg, *, n_per_period: int, label: str):
     model = kahraman_singh(**p)
     runs = {}
     t0 = time.perf_counter()
-    with Progress(label, total=len(directions), quiet=args.quiet or args.json) as prog:
+    every = max(1, om.size // 10)  # a progress line per tenth of a direction
+    with Progress(label, total=len(directions) * om.size, quiet=args.quiet or args.json) as prog:
         for d in directions:  # each run in its own order, the rows returned in ascending Ω
+            def report(done, total, status, d=d):
+                if done % every == 0 or done == total:
+                    prog.update(done - report.last, note=f"{d} sweep, {done}/{total} values")
+                    report.last = done
+
+            report.last = 0
             r = frequency_response(model, om, direction=d, n_transient=args.transient, n_periods=args.periods,
-                                   n_per_period=n_per_period, steps_per_period=STEPS_PER_PERIOD)
+                                   n_per_period=n_per_period, steps_per_period=STEPS_PER_PERIOD, progress=report)
             runs[d] = {"x": np.asarray(r["sweep"].q[:, :, 0]), "status": np.asarray(r["status"])}
-            prog.update(note=f"{d} sweep, {om.size} values")
     inputs = {"source": None, "config": cfg, "parameters": p, "omega": om.tolist(), "directions": list(directions),
               "periods": args.periods, "transient": args.transient, "samples_per_period": n_per_period,
               "steps_per_period": STEPS_PER_PERIOD, "method": "fixed RK4, continuation"}
