@@ -416,14 +416,20 @@ MICRO3 = FileKind("micro3", "the three-stage micro-planetary reducer with tooth 
 KAHRAMAN_SINGH = FileKind("kahraman-singh", "the dimensionless gear pair with backlash (Kahraman & Singh 1990)", (
     Table("system", SYSTEM_COMMON),
     Table("parameters", (
-        _n("zeta", "1", REQUIRED, 0.0, 1.0, hi_open=True), _n("f_mean", "1", REQUIRED, -100.0, 100.0),
-        _n("f_alt", "1", REQUIRED, -100.0, 100.0), _n("omega", "1", REQUIRED, 0.0, 100.0, lo_open=True),
-        _n("backlash", "1", 1.0, 0.0, 100.0, lo_open=True), _s("law", ("deadzone", "smooth", "none"), "deadzone"),
-    ), required=True),
+        _n("zeta", "1", REQUIRED, 0.0, 1.0, hi_open=True, doc="viscous damping ratio ζ (acts in and out of contact)"),
+        _n("f_mean", "1", REQUIRED, -100.0, 100.0, doc="mean load F_m / (k̄ b_h)"),
+        _n("f_alt", "1", REQUIRED, -100.0, 100.0, doc="alternating load amplitude F_a / (k̄ b_h)"),
+        _n("omega", "1", REQUIRED, 0.0, 100.0, lo_open=True,
+           doc="excitation frequency Ω = ω/ω_n (`gearjax simulate`; `--omega` overrides)"),
+        _n("backlash", "1", 1.0, 0.0, 100.0, lo_open=True, doc="half-gap b (the length unit: 1)"),
+        _s("law", ("deadzone", "smooth", "none"), "deadzone",
+           doc="dead zone: exact, smooth (softplus, width b/50) or none (linear)"),
+    ), required=True, doc="the equation x'' + 2ζx' + g(x) = F_m + F_a cos Ωτ, time by ω_n, length by the half-gap b_h"),
     Table("sweep", (
-        _n("omega_min", "1", REQUIRED, 0.0, 100.0, lo_open=True), _n("omega_max", "1", REQUIRED, 0.0, 100.0, lo_open=True),
-        _i("n_values", REQUIRED, 1, 10000),
-    )),
+        _n("omega_min", "1", REQUIRED, 0.0, 100.0, lo_open=True, doc="first Ω of the range"),
+        _n("omega_max", "1", REQUIRED, 0.0, 100.0, lo_open=True, doc="last Ω of the range"),
+        _i("n_values", REQUIRED, 1, 4096, doc="number of Ω values"),
+    ), doc="default range of `gearjax sweep` and `gearjax bifurcation` (`--omega FROM:TO:N` overrides)"),
 ))
 
 KINDS = {k.name: k for k in (PAIR, LUMPED, MULTISTAGE, TWO_SPEED, RAVIGNEAUX, MICRO3, KAHRAMAN_SINGH)}
