@@ -858,8 +858,8 @@ def load_ravigneaux_preset(name: str | Path = "ravigneaux-14ftm20", *, configura
                            n_harmonics: int | None = None, n_samples: int | None = None, errors: bool = False,
                            **kwargs) -> tuple[GearTrainModel, CompoundInfo]:
     """The Ravigneaux set of a preset, built → (model, :class:`CompoundInfo`):
-    :func:`ravigneaux` of :func:`load_ravigneaux_params` (`stiffness`, `n_harmonics` (also the
-    model's Fourier order), `n_samples`, `errors` go there). `configuration`: default the file's
+    :func:`ravigneaux` of :func:`load_ravigneaux_params` (`stiffness`, `n_harmonics` (default the
+    file's ``[mesh] n_harmonics``; also the model's Fourier order), `n_samples`, `errors` go there). `configuration`: default the file's
     ``[system] configuration``; `speed_rpm`: input speed [rpm] instead of the file's; `kwargs`: further
     :func:`ravigneaux` arguments (`pin_errors`, `mesh_phasing`, `backlash_law`, …)."""
     p = load_ravigneaux_params(name, stiffness=stiffness, n_harmonics=n_harmonics, n_samples=n_samples,
@@ -869,8 +869,8 @@ def load_ravigneaux_preset(name: str | Path = "ravigneaux-14ftm20", *, configura
         if not math.isfinite(w):
             raise ValueError(f"`speed_rpm` must be finite, got {speed_rpm!r}.")
         p = dataclasses.replace(p, input_speed=w)
-    if n_harmonics is not None:
-        kwargs.setdefault("n_harmonics", int(n_harmonics))
+    # the model keeps the Fourier order of its stiffness fit: the argument's, else the file's
+    kwargs.setdefault("n_harmonics", int(p.notes["n_harmonics"]))
     return ravigneaux(p, configuration=configuration, **kwargs)
 
 

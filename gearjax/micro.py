@@ -342,7 +342,7 @@ def _friction_law(params: Micro3Params, friction: str | None, mu):
 def micro3(
     params: Micro3Params | None = None,
     *,
-    friction: str | None = "ehl",
+    friction: str | None = "params",
     mu: Any = None,
     model: str = "translational",
     input_speed: float | None = None,
@@ -359,9 +359,10 @@ def micro3(
     **Arguments:**
 
     - `params`: :class:`Micro3Params` (None → :func:`load_micro3_preset`, the shipped system).
-    - `friction`: "ehl" (mixed-EHL μ, the paper's eq 15; default), "constant" (μ = `mu`, default
-      ``params.mu_constant``) or None (frictionless); `mu` only with "constant" (a JAX value is
-      fine: the family's μ is a leaf).
+    - `friction`: "ehl" (mixed-EHL μ, the paper's eq 15), "constant" (μ = `mu`, default
+      ``params.mu_constant``) or None (frictionless); default "params": the file's
+      ``[friction] law`` (``params.friction_law``: "ehl" in the shipped preset, "none" → None);
+      `mu` only with "constant" (a JAX value is fine: the family's μ is a leaf).
     - `model`: "translational" (Lin & Parker per-stage carrier frame: x, y, u of the central
       members, ζ, η, u of the planets) or "torsional" (u only).
     - `input_speed` [rad/s] (> 0), `input_torque` [N m] of the stage-I sun: override the params.
@@ -376,6 +377,8 @@ def micro3(
     root to the tip of the driving flanks (sun driving its planets, planets driving into the ring).
     """
     p = load_micro3_preset() if params is None else params
+    if friction == "params":
+        friction = None if p.friction_law == "none" else p.friction_law
     if friction not in _FRICTION_LAWS:
         raise ValueError(f"`friction` must be 'ehl', 'constant' or None, got {friction!r}.")
     if model not in ("translational", "torsional"):

@@ -255,3 +255,20 @@ def test_preset_loads_and_builds():
     model, info = cp.load_ravigneaux_preset(stiffness="mean", speed_rpm=3000.0, configuration="s2-in/c-out/r-held")
     assert info.input_speed == pytest.approx(3000.0 * 2 * math.pi / 60, rel=1e-12)
     assert info.ratio == pytest.approx(hand_ratio("s2-in/c-out/r-held", z), rel=1e-9)
+
+
+def test_the_files_n_harmonics_is_the_models_fourier_order(tmp_path):
+    """`[mesh] n_harmonics` of a Ravigneaux file sets the stiffness fit and the assembled model's
+    Fourier order (it used to reach the fit only, the model keeping 5 terms); an argument overrides it."""
+    from pathlib import Path
+
+    import gearjax
+
+    text = (Path(gearjax.__file__).parent / "presets" / "ravigneaux-14ftm20.toml").read_text()
+    assert "\nn_harmonics = 5\n" in text
+    path = tmp_path / "rav.toml"
+    path.write_text(text.replace("\nn_harmonics = 5\n", "\nn_harmonics = 3\n"))
+    model, _ = cp.load_ravigneaux_preset(path)
+    assert np.shape(model.meshes.k_cos)[1] == 3
+    model, _ = cp.load_ravigneaux_preset(path, n_harmonics=7)
+    assert np.shape(model.meshes.k_cos)[1] == 7

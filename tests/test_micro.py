@@ -212,3 +212,18 @@ def test_torsional_model_and_argument_checks(params):
         micro.micro3(params, friction="coulomb")
     with pytest.raises(ValueError, match="input_speed"):
         micro.micro3(params, input_speed=-100.0)
+
+
+def test_the_files_friction_law_is_the_default(params):
+    """`[friction] law` of the file decides the default: "none" builds without a friction family,
+    "constant" with μ = `mu_constant`, the shipped "ehl" with the mixed-EHL law."""
+    from gearjax.friction import ConstantFriction, MixedEHLFriction
+
+    assert params.friction_law == "ehl"
+    _, info = micro.micro3(params, model="torsional")
+    assert info.friction == "ehl" and isinstance(info.friction_law, MixedEHLFriction)
+    model, info = micro.micro3(dataclasses.replace(params, friction_law="none"), model="torsional")
+    assert info.friction is None and info.friction_law is None and micro.friction_family(model) is None
+    _, info = micro.micro3(dataclasses.replace(params, friction_law="constant"), model="torsional")
+    assert isinstance(info.friction_law, ConstantFriction)
+    assert float(info.friction_law.mu) == params.mu_constant
