@@ -634,8 +634,8 @@ def lumped_stage_from_table(cfg: Mapping, *, n_planets: int | None = None, **ove
     Schema (units in the key names; see ``presets/lin-parker-1999.toml``)::
 
         [stage]   n_planets, model ("translational"|"torsional"), gyroscopic, carrier_speed_rad_s,
-                  pressure_angle_sun_deg, pressure_angle_ring_deg, input, output, fixed,
-                  fixed_mode, floating = [...], damping_ratio, backlash_m
+                  pressure_angle_sun_deg, pressure_angle_ring_deg, input, input_torque_N_m, output,
+                  fixed, fixed_mode, floating = [...], damping_ratio, backlash_m
         [sun] [ring] [carrier] [planet]
                   mass_kg, inertia_over_r2_kg | inertia_kg_m2, base_diameter_mm | base_radius_m,
                   bearing_stiffness_N_per_m, torsional_stiffness_N_per_m, (damping keys), teeth
@@ -680,6 +680,8 @@ def lumped_stage_from_table(cfg: Mapping, *, n_planets: int | None = None, **ove
         kw["carrier_speed"] = _num(st, "carrier_speed_rad_s", "stage")
     if "damping_ratio" in st:
         kw["damping_ratio"] = _num(st, "damping_ratio", "stage")
+    if "input_torque_N_m" in st:
+        kw["input_torque"] = _num(st, "input_torque_N_m", "stage")
     kw.update(overrides)
     return planetary_stage(members["sun"], members["ring"], members["carrier"], members["planet"], **kw)
 

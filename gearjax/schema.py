@@ -236,8 +236,10 @@ LUMPED = FileKind("lumped-stage", "a lumped single stage (Lin & Parker 1999; pre
         _n("pressure_angle_sun_deg", "deg", 20.0, **_ALPHA),
         _n("pressure_angle_ring_deg", "deg", None, **{**_ALPHA, "doc": "default: pressure_angle_sun_deg"}),
         _s("input", _CENTRAL + ("none",), "sun",
-           doc="member that takes the input torque (the builder's input_torque, 0 by default; not in the file) and "
-               "whose speed `--speed-rpm` sets; \"none\": no input"),
+           doc="member that takes the input torque `input_torque_N_m` and whose speed `--speed-rpm` sets; "
+               "\"none\": no input"),
+        _n("input_torque_N_m", "N m", 0.0, -1e7, 1e7,
+           doc="torque on the `input` member; the `output` takes the lossless balancing torque (0: unloaded)"),
         _s("output", _CENTRAL + ("none",), "carrier",
            doc="member that takes the output torque balancing the input power (lossless); \"none\": no output load"),
         _s("fixed", _CENTRAL + ("none",), "ring",

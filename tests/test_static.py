@@ -133,3 +133,28 @@ def test_static_gradient_matches_finite_difference():
     h = 1e-3 * k0
     fd = (float(vg(jnp.asarray(k0 + h))[0]) - float(vg(jnp.asarray(k0 - h))[0])) / (2 * h)
     assert g == pytest.approx(fd, rel=1e-5)
+
+
+def test_lumped_file_input_torque_loads_the_stage():
+    """`[stage] input_torque_N_m` of a lumped file: with equal planets each sun–planet mesh carries
+    T/(N r_bs) and each ring–planet mesh the same (the planet's torque balance, equal base radii),
+    Σ F r_bs = T."""
+    import copy
+
+    from gearjax import builders, config
+
+    cfg = copy.deepcopy(config.load_preset("lin-parker-1999"))
+    cfg["stage"]["input_torque_N_m"] = 500.0
+    # Lin & Parker's Table 1 radii and pressure angles are not kinematically consistent (warned)
+    with pytest.warns(UserWarning, match="speed ratio"):
+        model, info = builders.lumped_stage_from_table(cfg)
+    r_bs = float(cfg["sun"]["base_diameter_mm"]) / 2000.0 if "base_diameter_mm" in cfg["sun"] else float(
+        cfg["sun"]["base_radius_m"])
+    res = static_equilibrium(model, jnp.asarray([0.0]))
+    n = info.n_planets
+    f = np.asarray(res.mesh_force[0])
+    np.testing.assert_allclose(f[:n], 500.0 / (n * r_bs), rtol=1e-9)
+    np.testing.assert_allclose(f[n:], f[:n], rtol=1e-9)
+    cfg["stage"]["input_torque_N_m"] = "big"
+    with pytest.raises(ValueError, match="input_torque_N_m"):
+        builders.lumped_stage_from_table(cfg)
