@@ -754,6 +754,15 @@ def _cross_checks(cfg: Mapping, kind: FileKind) -> list[Problem]:
                     if isinstance(v, list) and len(v) != len(stages) - 1:
                         out.append(Problem(f"couplings.{key}", f"needs {len(stages) - 1} values (one per coupling "
                                                                f"between {len(stages)} stages), got {len(v)}"))
+        if kind is MICRO3:
+            lub, fr = cfg.get("lubricant"), cfg.get("friction")
+            s1, s2 = num(lub, "roughness_1_um"), num(lub, "roughness_2_um")
+            law = fr.get("law", "ehl") if isinstance(fr, Mapping) else "ehl"
+            # Benedict & Kelley's roughness factor 50/(50 − S), S the mean roughness in µin, diverges at 1.27 µm
+            if law == "ehl" and s1 is not None and s2 is not None and (s1 + s2) / 2 >= 1.27:
+                out.append(Problem("lubricant.roughness_1_um", f"and roughness_2_um average {(s1 + s2) / 2:g} µm: the "
+                                                               "mixed-EHL law needs a mean roughness below 1.27 µm "
+                                                               "(50 µin, Benedict & Kelley's factor)"))
     if kind is TWO_SPEED:
         cl = cfg.get("clutch")
         ro, ri = num(cl, "plate_outer_radius_mm"), num(cl, "plate_inner_radius_mm")

@@ -221,3 +221,19 @@ def test_internal_errors_are_one_line_too(capsys, monkeypatch):
     monkeypatch.setattr(presets, "preset_summary", lambda name: 1 / 0)
     rc, out, err = _run(capsys, ["presets"])
     assert rc == 1 and err.count("\n") == 1 and "internal error (ZeroDivisionError" in err
+
+
+def test_micro3_mean_roughness_beyond_the_ehl_fit_is_a_file_problem():
+    """The mixed-EHL law's roughness factor 50/(50 − S) needs a mean flank roughness below 1.27 µm:
+    `gearjax validate` says so with the key, instead of the builder failing later."""
+    import copy
+
+    from gearjax import config, schema
+
+    cfg = copy.deepcopy(config.load_preset("micro3"))
+    assert not schema.check(cfg)
+    cfg["lubricant"]["roughness_1_um"], cfg["lubricant"]["roughness_2_um"] = 1.5, 1.2
+    probs = schema.check(cfg)
+    assert [p.path for p in probs] == ["lubricant.roughness_1_um"] and "1.27 µm" in probs[0].message
+    cfg["friction"]["law"] = "constant"  # the constant law does not use the roughness
+    assert not schema.check(cfg)
