@@ -55,7 +55,8 @@ every amplitude gives the frequencies on both sides of the resonance, so the who
 its unstable middle branch and its folds included, is traced without continuation. Free and
 undamped (F_a = ζ = 0) it is the backbone Ω = √(A₁/a), with F_m = 0 the describing-function one.
 The expansion is first-harmonic: it is exact while the teeth keep contact and approximate once
-they separate (2 % in amplitude against the integrated response of the preset, see the tests).
+they separate (against the integrated response of the preset: within 2.1 % in amplitude above
+the jump band, up to 16 % inside it; see the tests).
 """
 
 from __future__ import annotations
