@@ -296,7 +296,7 @@ def load_two_speed_preset(path_or_name: str | Path = "two-speed-heli") -> TwoSpe
     load_from = cfg.get("load", {}).get("load_from", "sun_force")
     if load_from not in _LOADS_FROM:
         raise ValueError(f"Two-speed preset: `load.load_from` must be one of {_LOADS_FROM}, got {load_from!r}.")
-    return TwoSpeedParams(
+    params = TwoSpeedParams(
         z_sun=_table_int(cfg, "gears", "teeth_sun"),
         z_planet1=_table_int(cfg, "gears", "teeth_planet1"),
         z_planet2=_table_int(cfg, "gears", "teeth_planet2"),
@@ -345,6 +345,45 @@ def load_two_speed_preset(path_or_name: str | Path = "two-speed-heli") -> TwoSpe
         omega_h=n("operating", "omega_h"),
         te_amplitude=1e-6 * n("mesh", "transmission_error_amplitude_um"),
     )
+    _warn_contact_ratios(params)
+    return params
+
+
+#: a file's contact ratio further than this (relative) from standard full-depth geometry is warned
+CONTACT_RATIO_TOLERANCE = 0.10
+
+
+def standard_contact_ratios(p: TwoSpeedParams) -> dict[str, float]:
+    """Transverse contact ratios of the three meshes for standard full-depth teeth (addendum 1 m,
+    no profile shift) of the tooth numbers, module and pressure angle of `p`, at standard centre
+    distances (:attr:`gearjax.geometry.GearPair.contact_ratio`): a plausibility check of the
+    file's ε, which the rectangular-wave stiffness uses as given."""
+    def gear(z, internal=False):
+        return Gear(teeth=z, module=float(p.module), pressure_angle=float(p.pressure_angle), profile_shift=0.0,
+                    face_width=1.0, internal=internal)
+
+    return {"contact_ratio_sun_p1": float(GearPair(gear(p.z_sun), gear(p.z_planet1)).contact_ratio),
+            "contact_ratio_p1_p2": float(GearPair(gear(p.z_planet1), gear(p.z_planet2)).contact_ratio),
+            "contact_ratio_p2_ring": float(GearPair(gear(p.z_planet2), gear(p.z_ring, True)).contact_ratio)}
+
+
+def _warn_contact_ratios(p: TwoSpeedParams) -> None:
+    import warnings
+
+    given = {"contact_ratio_sun_p1": p.eps_sun_p1, "contact_ratio_p1_p2": p.eps_p1_p2,
+             "contact_ratio_p2_ring": p.eps_ring_p2}
+    if not all(is_concrete(v) for v in given.values()):
+        return
+    try:
+        std = standard_contact_ratios(p)
+    except ValueError:  # geometry the standard gears cannot make (interference, undercut): nothing to compare
+        return
+    for key, eps in given.items():
+        ref = std[key]
+        if abs(float(eps) / ref - 1.0) > CONTACT_RATIO_TOLERANCE:
+            warnings.warn(f"Two-speed file: `gears.{key}` = {float(eps):.4g}, while standard full-depth teeth of "
+                          f"these tooth numbers and pressure angle give {ref:.4g} ({abs(float(eps) / ref - 1):.0%} "
+                          "apart); the mesh-stiffness wave uses the file's value", UserWarning, stacklevel=3)
 
 
 # --------------------------------------------------------------------------------------------

@@ -348,3 +348,27 @@ def test_bifurcation_example_interval_rules():
     free = np.asarray(static.rigid_body_modes(model))
     assert free.shape[1] == 3
     np.testing.assert_allclose(free.T @ np.asarray(model.mass) @ v, 0.0, atol=1e-12 * np.abs(v).max())
+
+
+def test_contact_ratio_far_from_standard_geometry_is_warned(tmp_path):
+    """The file's contact ratios drive the stiffness wave as given; one more than 10 % from
+    standard full-depth teeth of the same numbers is warned, naming the key. The preset's agree
+    to 4 digits for sun–p1 and p1–p2 (1.6684, 1.5564) and to 1.6 % for p2–ring (1.8154 against
+    1.8452)."""
+    import warnings
+
+    from gearjax import two_speed as ts
+
+    p = ts.load_two_speed_preset()
+    std = ts.standard_contact_ratios(p)
+    assert std["contact_ratio_sun_p1"] == pytest.approx(1.6684, abs=1e-4)
+    assert std["contact_ratio_p1_p2"] == pytest.approx(1.5564, abs=1e-4)
+    assert std["contact_ratio_p2_ring"] == pytest.approx(1.8452, abs=1e-4)
+    text = (Path(ts.__file__).parent / "presets" / "two-speed-heli.toml").read_text()
+    path = tmp_path / "ts.toml"
+    path.write_text(text.replace("contact_ratio_sun_p1 = 1.6684", "contact_ratio_sun_p1 = 1.2"))
+    with pytest.warns(UserWarning, match=r"gears\.contact_ratio_sun_p1` = 1\.2.*1\.668"):
+        ts.load_two_speed_preset(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ts.load_two_speed_preset()
