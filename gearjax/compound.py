@@ -860,8 +860,9 @@ def load_ravigneaux_preset(name: str | Path = "ravigneaux-14ftm20", *, configura
     """The Ravigneaux set of a preset, built → (model, :class:`CompoundInfo`):
     :func:`ravigneaux` of :func:`load_ravigneaux_params` (`stiffness`, `n_harmonics` (default the
     file's ``[mesh] n_harmonics``; also the model's Fourier order), `n_samples`, `errors` go
-    there). `configuration`: default the file's ``[system] configuration``; `speed_rpm`: input speed [rpm] instead of the file's; `kwargs`: further
-    :func:`ravigneaux` arguments (`pin_errors`, `mesh_phasing`, `backlash_law`, …)."""
+    there). `configuration`: default the file's ``[system] configuration``; `speed_rpm`: input
+    speed [rpm] instead of the file's; `kwargs`: further :func:`ravigneaux` arguments
+    (`pin_errors`, `mesh_phasing`, `backlash_law`, …)."""
     p = load_ravigneaux_params(name, stiffness=stiffness, n_harmonics=n_harmonics, n_samples=n_samples,
                                errors=errors)
     if speed_rpm is not None:
