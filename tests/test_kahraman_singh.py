@@ -217,3 +217,25 @@ def test_harmonic_balance_stability_changes_at_the_folds_and_matches_integration
     first = {d: 2 * np.abs(np.fft.rfft(v[i]))[8] / v.shape[1] for d, v in x.items()}
     assert first["up"] == pytest.approx(states[0]["amplitude"], rel=0.2)
     assert first["down"] == pytest.approx(states[2]["amplitude"], rel=0.2)
+
+
+def test_continuation_step_count_is_converged(preset_sweeps):
+    """The continuation's default 128 RK4 steps per forcing period (also the command line's) under
+    step refinement, above the jump band where the branch is unique: the first harmonic of the up
+    sweep is within 3e-5 of a 1024-step run (measured 1.7e-5), and the error falls by at least 2×
+    from 128 to 256 steps (measured 3.1×, not RK4's 16×: the contact changes inside a step are
+    kinks of the right-hand side, which lower the method's order there)."""
+    om, up, _, _ = preset_sweeps
+    model, _ = load_kahraman_singh_preset()
+    sel = om[(om >= 0.6)][::4]
+
+    def first(r):
+        x = np.asarray(r["sweep"].q[:, :, 0])
+        return 2 * np.abs(np.fft.rfft(x, axis=1)[:, 8]) / x.shape[1]
+
+    a = {n: first(frequency_response(model, sel, direction="up", n_transient=80, steps_per_period=n))
+         for n in (256, 1024)}
+    a[128] = first(up)[np.isin(om, sel)]
+    e128, e256 = (np.max(np.abs(a[n] / a[1024] - 1)) for n in (128, 256))
+    assert e128 < 3e-5, e128
+    assert e256 < e128 / 2, (e128, e256)
