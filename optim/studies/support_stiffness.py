@@ -19,7 +19,7 @@ plain ``simulate``) and ``support_stiffness.png``.
 The objective is multimodal, and its best optimum found has the carrier's support on its lower
 bound, which Adam's sigmoid variables approach only asymptotically. ``--method newton`` runs
 projected Newton in the bounds on the exact Hessian (:func:`optim.newton.box_newton`, at most 60
-runs per start) from the study's start and then ``--starts`` random starts (default 8, seed 0),
+runs per start) from the study's start and then ``--starts`` random starts (default 8; ``--seed``, default 0),
 and reports every local optimum it ends in.
 
 Run: ``python -m optim.studies.support_stiffness --out out/study_a [--method newton]``
