@@ -60,11 +60,7 @@ def main(argv=None):
     amp_up = (up["x_max"] - up["x_min"]) / 2
     amp_dn = (down["x_max"] - down["x_min"]) / 2
 
-    n_win = 8  # frequency_response's default window (periods)
-    first = {}
-    for d, r in (("up", up), ("down", down)):
-        x = np.asarray(r["sweep"].q[:, :, 0])
-        first[d] = 2 * np.abs(np.fft.rfft(x, axis=1)[:, n_win]) / x.shape[1]
+    first = {"up": up["first_harmonic"], "down": down["first_harmonic"]}
     a_hb = np.linspace(0.005, 4.0 * b, 4000)
     hb = harmonic_balance(a_hb, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"], backlash=b)
 

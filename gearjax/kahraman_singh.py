@@ -78,6 +78,8 @@ __all__ = [
     "exact_backbone",
     "linear_response",
     "frequency_response",
+    "rest_state",
+    "first_harmonic",
     "dead_zone_harmonics",
     "harmonic_balance",
     "harmonic_balance_states",
@@ -283,22 +285,35 @@ def linear_response(t, *, zeta: float, f_mean: float, f_alt: float, omega: float
     return backlash + f_mean + f_alt * abs(H) * jnp.cos(omega * t + np.angle(H))
 
 
+def rest_state(model: GearTrainModel) -> tuple[np.ndarray, np.ndarray]:
+    """(x, x') at rest at the contact equilibrium of `model`'s mean load: x = b + F_m for a
+    positive load, −b + F_m for a negative one, 0 (mid-gap) for none."""
+    b = float(model.meshes.backlash[0])
+    fm = float(model.loads.const[0])
+    x0 = b + fm if fm > 0 else (-b + fm if fm < 0 else 0.0)
+    return np.array([x0]), np.array([0.0])
+
+
+def first_harmonic(x, n_periods: int) -> np.ndarray:
+    """Amplitude of the forcing-frequency component of samples `x` (..., n_periods × n_per_period)
+    that span `n_periods` whole forcing periods (the DFT bin n_periods, times 2/N)."""
+    x = np.asarray(x, dtype=float)
+    return 2.0 * np.abs(np.fft.rfft(x, axis=-1)[..., int(n_periods)]) / x.shape[-1]
+
+
 def frequency_response(model: GearTrainModel, omegas, *, direction: str = "up", n_transient: int = 60,
                        n_periods: int = 8, n_per_period: int = 32, steps_per_period: int = 128,
                        y0=None, **kwargs) -> dict[str, np.ndarray]:
     """Continuation over Ω (:func:`gearjax.sweep.continuation`, fixed RK4 steps) of `model`.
 
     Returns numpy arrays over `omegas` (their given order): "omega", "rms" (of x − mean x),
-    "p2p" (max − min of x), "mean", "x_min", "x_max", "status", and "sweep" (the SweepResult).
-    `y0` default: at rest at the contact equilibrium x = b + F_m (or 0 with no mean load)."""
+    "p2p" (max − min of x), "mean", "x_min", "x_max", "first_harmonic" (:func:`first_harmonic`),
+    "status", and "sweep" (the SweepResult). `y0` default: :func:`rest_state`."""
     from .sweep import continuation
 
     om = np.asarray(omegas, dtype=float)
     if y0 is None:
-        b = float(model.meshes.backlash[0])
-        fm = float(model.loads.const[0])
-        x0 = b + fm if fm > 0 else (-b + fm if fm < 0 else 0.0)
-        y0 = (np.array([x0]), np.array([0.0]))
+        y0 = rest_state(model)
     res = continuation(model, OMEGA_LEAVES, om / (2.0 * math.pi), direction=direction, method="fixed",
                        steps_per_period=steps_per_period, n_transient=n_transient, n_periods=n_periods,
                        saveat="dense", n_per_period=n_per_period, y0=y0, **kwargs)
@@ -307,5 +322,6 @@ def frequency_response(model: GearTrainModel, omegas, *, direction: str = "up", 
     return {
         "omega": om, "rms": np.sqrt(np.mean((x - mean[:, None]) ** 2, axis=1)),
         "p2p": x.max(axis=1) - x.min(axis=1), "mean": mean, "x_min": x.min(axis=1),
-        "x_max": x.max(axis=1), "status": np.asarray(res.status), "sweep": res,
+        "x_max": x.max(axis=1), "first_harmonic": first_harmonic(x, n_periods), "status": np.asarray(res.status),
+        "sweep": res,
     }

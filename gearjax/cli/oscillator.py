@@ -59,11 +59,6 @@ def harmonic_balance_at(omega: float, p: dict) -> list[dict]:
                                    backlash=p["backlash"])
 
 
-def _first_harmonic(x: np.ndarray, n_periods: int) -> np.ndarray:
-    """Amplitude of the forcing-frequency component of samples `x` (..., n_periods × n_per_period)."""
-    return 2.0 * np.abs(np.fft.rfft(x, axis=-1)[..., n_periods]) / x.shape[-1]
-
-
 def _contact_fractions(x: np.ndarray, b: float) -> dict:
     return {"drive_contact": float(np.mean(x > b)), "gap": float(np.mean(np.abs(x) <= b)),
             "back_contact": float(np.mean(x < -b))}
@@ -87,7 +82,7 @@ def _reject_stage_flags(args, command: str) -> None:
 # ------------------------------------------------------------------------------------ simulate
 def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
     """``gearjax simulate`` on a Kahraman–Singh file (module docstring)."""
-    from ..kahraman_singh import kahraman_singh
+    from ..kahraman_singh import first_harmonic, kahraman_singh, rest_state
     from ..solve import simulate
 
     _reject_stage_flags(args, "simulate")
@@ -97,11 +92,10 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
         p["omega"] = float(args.omega)
     model = kahraman_singh(**p)
     b, fm = p["backlash"], p["f_mean"]
-    x0 = b + fm if fm > 0 else (-b + fm if fm < 0 else 0.0)
+    y0 = rest_state(model)
     with Progress("simulate", total=1, quiet=args.quiet) as prog:
         res = simulate(model, n_periods=solver["periods"], n_transient=solver["transient"], saveat="dense",
-                       n_per_period=solver["samples"], method=solver["method"],
-                       y0=(np.array([x0]), np.array([0.0])))
+                       n_per_period=solver["samples"], method=solver["method"], y0=y0)
         prog.update(note="steady window integrated")
     x = np.asarray(res.q[:, 0])
     v = np.asarray(res.qdot[:, 0])
@@ -109,7 +103,7 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
     summary = {
         "omega": p["omega"], "x_mean": mean, "x_min": float(x.min()), "x_max": float(x.max()),
         "peak_to_peak": float(x.max() - x.min()), "rms": float(np.sqrt(np.mean((x - mean) ** 2))),
-        "first_harmonic": float(_first_harmonic(x, solver["periods"])),
+        "first_harmonic": float(first_harmonic(x, solver["periods"])),
         "time_fraction": _contact_fractions(x, b),
         # the harmonic balance is that of the dead zone (law "none" is the linear oscillator)
         "harmonic_balance": None if p["law"] == "none" else harmonic_balance_at(p["omega"], p),
@@ -121,7 +115,7 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
     write_json(out / "simulation.json", run_record(
         {"source": src, "config": cfg, "parameters": p, "periods": solver["periods"],
          "transient": solver["transient"], "samples_per_period": solver["samples"], "method": solver["method"],
-         "start": {"x": x0, "xdot": 0.0}}, summary))
+         "start": {"x": float(y0[0][0]), "xdot": 0.0}}, summary))
     if args.json:
         _print_json(summary)
     elif not args.quiet:
@@ -209,7 +203,7 @@ def _continuations(args, cfg, *, n_per_period: int, label: str):
             report.last = 0
             r = frequency_response(model, om, direction=d, n_transient=args.transient, n_periods=args.periods,
                                    n_per_period=n_per_period, steps_per_period=STEPS_PER_PERIOD, progress=report)
-            runs[d] = {"x": np.asarray(r["sweep"].q[:, :, 0]), "status": np.asarray(r["status"])}
+            runs[d] = r
     inputs = {"source": None, "config": cfg, "parameters": p, "omega": om.tolist(), "directions": list(directions),
               "periods": args.periods, "transient": args.transient, "samples_per_period": n_per_period,
               "steps_per_period": STEPS_PER_PERIOD, "method": "fixed RK4, continuation"}
@@ -231,8 +225,7 @@ def _save(out, name: str, arrays: dict, inputs: dict, summary: dict, plot) -> li
 def _band(om, runs) -> list[float] | None:
     if "up" not in runs or "down" not in runs:
         return None
-    p2p = {d: r["x"].max(axis=1) - r["x"].min(axis=1) for d, r in runs.items()}
-    differ = om[np.abs(p2p["up"] - p2p["down"]) > BRANCH_TOL]
+    differ = om[np.abs(runs["up"]["p2p"] - runs["down"]["p2p"]) > BRANCH_TOL]
     return [float(differ.min()), float(differ.max())] if differ.size else []
 
 
@@ -244,12 +237,10 @@ def sweep_oscillator(args, cfg, src) -> int:
     inputs["source"] = src
     b = p["backlash"]
     arrays, metrics = {"omega": om}, {}
+    names = {"peak_to_peak": "p2p", "rms": "rms", "mean": "mean", "x_min": "x_min", "x_max": "x_max",
+             "first_harmonic": "first_harmonic", "status": "status"}  # output name → frequency_response key
     for d, r in runs.items():
-        x = r["x"]
-        mean = x.mean(axis=1)
-        m = {"peak_to_peak": x.max(axis=1) - x.min(axis=1), "rms": np.sqrt(np.mean((x - mean[:, None]) ** 2, axis=1)),
-             "mean": mean, "x_min": x.min(axis=1), "x_max": x.max(axis=1),
-             "first_harmonic": _first_harmonic(x, args.periods), "status": r["status"]}
+        m = {k: r[key] for k, key in names.items()}
         arrays.update({f"{d}_{k}": v for k, v in m.items()})
         metrics[d] = {k: np.asarray(v).tolist() for k, v in m.items()}
     band = _band(om, runs)
@@ -329,7 +320,7 @@ def bifurcation_oscillator(args, cfg, src) -> int:
     arrays, summary = {"omega": om}, {"quantity": "omega", "unit": "ω/ω_n", "values": om.tolist(),
                                       "directions": list(runs), "wall_sweep_s": wall}
     for d, r in runs.items():
-        pts = r["x"][:, ::args.samples]
+        pts = np.asarray(r["sweep"].q[:, :, 0])[:, ::args.samples]
         scale = max(float(np.max(np.abs(pts))), 1e-300)
         atol = 1e-6 * scale if args.atol is None else float(args.atol)
         kinds = [classify_motion(row[:, None], None, rtol=args.rtol, atol=atol).label for row in pts]
