@@ -172,8 +172,6 @@ def box_newton(problem, start: Sequence[float] | None = None, *, random_starts: 
     u_starts = [np.array([v.to_fraction(None if start is None else start[i]) for i, v in enumerate(variables)])]
     u_starts += list(random_fractions(len(variables), random_starts, seed))
     fvgh = problem.fraction_value_grad_hessian()
-    history: list[dict] = []
-    summaries: list[dict] = []
     t0 = time.perf_counter()
 
     def physical(u) -> dict[str, float]:
@@ -183,28 +181,28 @@ def box_newton(problem, start: Sequence[float] | None = None, *, random_starts: 
         return values_dict(variables, [float(v.lower) if ui <= 0.0 else float(v.upper) if ui >= 1.0 else float(xi)
                                        for ui, xi, v in zip(u, x, variables)])
 
+    runs, done = [], 0
     for s, u0 in enumerate(u_starts):
-        def record(k, entry, s=s):
-            h = {"step": len(history), "start": s, "objective": entry["objective"],
-                 "grad_norm": entry["projected_gradient"], "values": physical(entry["x"])}
+        history: list[dict] = []
+
+        def record(k, entry, s=s, history=history):
+            h = {"step": k - 1, "objective": entry["objective"], "grad_norm": entry["projected_gradient"],
+                 "values": physical(entry["x"])}
             history.append(h)
             if callable(progress):
-                progress(h)
+                progress({**h, "step": done + k - 1, "start": s})
             elif progress:
                 print(f"[box_newton] start {s + 1}/{len(u_starts)} run {k}: objective {h['objective']:.10g}, "
                       f"projected gradient {h['grad_norm']:.2e}", flush=True)
 
+        t_s = time.perf_counter()
         res = projected_newton(fvgh, u0, callback=record, **options)
-        first = len(history) - res.runs
-        for h, r in zip(history[first:], res.history):
+        done += res.runs
+        for h, r in zip(history, res.history):
             h["accepted"] = bool(r.get("accepted", False))
-        at = {variables[i].path: ("lower" if res.x[i] <= 0.0 else "upper") for i in res.active}
-        summaries.append({"start": physical(u0), "values": physical(res.x), "objective": res.objective,
-                          "runs": res.runs, "stopped": res.stopped, "at_bounds": at})
-    best = min(range(len(summaries)), key=lambda i: summaries[i]["objective"])
-    b = summaries[best]
-    stopped = b["stopped"] if len(summaries) == 1 else f"start {best + 1} of {len(summaries)}: {b['stopped']}"
-    return OptimisationRun(values=b["values"], objective=b["objective"], initial_objective=history[0]["objective"],
-                           history=history, evaluations=len(history), stopped=stopped,
-                           seconds=time.perf_counter() - t0, gradient_mode="forward over reverse (Hessian)",
-                           at_bounds=b["at_bounds"], method="projected-newton", starts=summaries)
+        runs.append(OptimisationRun(
+            values=physical(res.x), objective=res.objective, initial_objective=history[0]["objective"],
+            history=history, evaluations=res.runs, stopped=res.stopped, seconds=time.perf_counter() - t_s,
+            gradient_mode="forward over reverse (Hessian)", method="projected-newton",
+            at_bounds={variables[i].path: ("lower" if res.x[i] <= 0.0 else "upper") for i in res.active}))
+    return dataclasses.replace(OptimisationRun.best_of(runs), seconds=time.perf_counter() - t0)
