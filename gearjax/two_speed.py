@@ -359,12 +359,17 @@ def standard_contact_ratios(p: TwoSpeedParams) -> dict[str, float]:
     distances (:attr:`gearjax.geometry.GearPair.contact_ratio`): a plausibility check of the
     file's ε, which the rectangular-wave stiffness uses as given."""
     def gear(z, internal=False):
-        return Gear(teeth=z, module=float(p.module), pressure_angle=float(p.pressure_angle), profile_shift=0.0,
-                    face_width=1.0, internal=internal)
+        return _standard_gear(p, z, internal)
 
     return {"contact_ratio_sun_p1": float(GearPair(gear(p.z_sun), gear(p.z_planet1)).contact_ratio),
             "contact_ratio_p1_p2": float(GearPair(gear(p.z_planet1), gear(p.z_planet2)).contact_ratio),
             "contact_ratio_p2_ring": float(GearPair(gear(p.z_planet2), gear(p.z_ring, True)).contact_ratio)}
+
+
+def _standard_gear(p: TwoSpeedParams, z: int, internal: bool = False) -> Gear:
+    """A standard (unshifted, full-depth) gear of `z` teeth with `p`'s module and pressure angle."""
+    return Gear(teeth=z, module=p.module, pressure_angle=p.pressure_angle, profile_shift=0.0, face_width=1.0,
+                internal=internal)
 
 
 def _warn_contact_ratios(p: TwoSpeedParams) -> None:
@@ -372,7 +377,7 @@ def _warn_contact_ratios(p: TwoSpeedParams) -> None:
 
     given = {"contact_ratio_sun_p1": p.eps_sun_p1, "contact_ratio_p1_p2": p.eps_p1_p2,
              "contact_ratio_p2_ring": p.eps_ring_p2}
-    if not all(is_concrete(v) for v in given.values()):
+    if not all(is_concrete(v) for v in (*given.values(), p.module, p.pressure_angle)):
         return
     try:
         std = standard_contact_ratios(p)
@@ -481,9 +486,9 @@ def double_planet_mesh_phases(p: TwoSpeedParams, psi, delta, *, sigma: int = 1):
     c1 = jnp.stack([R1 * jnp.cos(psi), R1 * jnp.sin(psi)])
     c2 = jnp.stack([R2 * jnp.cos(psi + delta), R2 * jnp.sin(psi + delta)])
     beta12 = jnp.arctan2(c2[1] - c1[1], c2[0] - c1[0])  # direction C1 → C2
-    m, a = p.module, p.pressure_angle
-    gear = lambda z, internal=False: Gear(teeth=z, module=m, pressure_angle=a, profile_shift=0.0,  # noqa: E731
-                                          face_width=1.0, internal=internal)
+    def gear(z, internal=False):
+        return _standard_gear(p, z, internal)
+
     pp_s = _pitch_phase(gear(p.z_sun), gear(p.z_planet1))
     pp_12 = _pitch_phase(gear(p.z_planet1), gear(p.z_planet2))
     pp_r = _pitch_phase(gear(p.z_planet2), gear(p.z_ring, True))
