@@ -1,0 +1,105 @@
+"""Floquet multipliers (gearjax.floquet) against closed forms.
+
+- Constant coefficients: the monodromy is exp(A T), so μ = exp(λ_i T) for the eigenvalues λ_i of
+  the first-order state matrix.
+- Damped Mathieu equation x'' + 2ζω x' + ω²(1 + μ cos Ωt) x = 0 near the principal parametric
+  resonance Ω = 2ω: first-order averaging (Nayfeh & Mook 1979, ch. 5, with their 2ε = μ) gives
+  the growth rate σ = −ζω + √((μω/4)² − (Ω/2 − ω)²) where the radicand is positive, and the
+  undamped transition curves Ω/2ω = 1 ± μ/4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_dynamics import _model, make_gear_pair
+
+import gearjax  # noqa: F401  (float64)
+from gearjax.floquet import floquet
+
+
+def mathieu(mu, ratio, zeta=0.0, w=1000.0):
+    """1 dof, unit mass: stiffness w²(1 + mu cos Ωt) as a mesh with Ω = 2 w · ratio."""
+    f = 2.0 * w * ratio / (2.0 * math.pi)
+    return _model([[1.0]], [[0.0]], [[1.0]], k_mean=w**2, k_cos=[[mu * w**2]], k_sin=[[0.0]],
+                  mesh_freq=f, mesh_damping=2.0 * zeta * w)
+
+
+def averaged_rate(mu, ratio, zeta, w=1000.0):
+    detune = w * (ratio - 1.0)  # Ω/2 − ω
+    rad = (mu * w / 4.0) ** 2 - detune**2
+    return -zeta * w + (math.sqrt(rad) if rad > 0 else 0.0)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.002])
+def test_mathieu_growth_rate_at_principal_resonance(zeta):
+    mu = 0.02
+    res = floquet(mathieu(mu, 1.0, zeta), steps_per_period=400)
+    sigma = res.max_growth_rate
+    # first-order averaging; the O(μ²) shift of the resonance changes σ by ~μ² ω
+    assert sigma == pytest.approx(averaged_rate(mu, 1.0, zeta), abs=2e-3 * mu * 1000.0)
+    assert not res.stable
+    assert res.n_rigid == 0
+
+
+def test_mathieu_transition_curves():
+    mu = 0.02
+    for inside in (-0.8, 0.0, 0.8):
+        r = floquet(mathieu(mu, 1.0 + inside * mu / 4.0), steps_per_period=400)
+        assert r.max_growth_rate > 0.5 * averaged_rate(mu, 1.0 + inside * mu / 4.0, 0.0)
+    for outside in (-1.3, 1.3):
+        r = floquet(mathieu(mu, 1.0 + outside * mu / 4.0), steps_per_period=400)
+        # undamped and stable: conservative, every multiplier on the unit circle
+        assert np.allclose(np.abs(np.asarray(r.multipliers)), 1.0, atol=1e-9)
+
+
+def test_constant_coefficients_equal_matrix_exponential():
+    model = make_gear_pair(k_var=0.0, zeta=0.05)
+    res = floquet(model, steps_per_period=512)
+    m = np.asarray(model.mass)
+    n = m.shape[0]
+    k = np.asarray(model.stiffness) + np.asarray(model.meshes.rows).T @ np.diag(np.asarray(model.meshes.k_mean)) \
+        @ np.asarray(model.meshes.rows)
+    c = np.asarray(model.damping) + np.asarray(model.meshes.rows).T @ np.diag(np.asarray(model.meshes.damping)) \
+        @ np.asarray(model.meshes.rows)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
+    expect = np.sort(np.real(np.linalg.eigvals(a)))
+    got = np.sort(np.asarray(res.growth_rates))
+    np.testing.assert_allclose(got, expect, rtol=1e-6)  # RK4 at |λ|h ≤ 0.05
+    assert res.stable
+
+
+def test_step_refinement_and_bad_period():
+    model = mathieu(0.02, 1.0)
+    a = floquet(model, steps_per_period=200).max_growth_rate
+    b = floquet(model, steps_per_period=400).max_growth_rate
+    c = floquet(model, steps_per_period=800).max_growth_rate
+    assert abs(b - c) < abs(a - b) / 8.0  # RK4: fourth order or better
+    assert floquet(model).steps_per_period == 128
+    assert abs(floquet(model).max_growth_rate - c) < 1e-9 * 1000.0  # the default step count
+    with pytest.raises(ValueError, match="common period"):
+        floquet(model, period=1.5 / float(model.meshes.frequency[0]))
+
+
+def test_planetary_stage_rigid_rotation_is_neutral():
+    """Lin & Parker's example stage (sun and carrier free to turn: one rigid rotation) at constant
+    mesh stiffness: two multipliers at 1 set apart, the elastic growth rates are the real parts of
+    the state matrix's eigenvalues."""
+    from gearjax.builders import load_lumped_stage_preset
+
+    model, _ = load_lumped_stage_preset("lin-parker-1999", n_planets=3)
+    assert float(np.max(np.abs(np.asarray(model.meshes.k_cos)))) == 0.0  # constant stiffness
+    res = floquet(model, period=1e-3)
+    assert res.n_rigid == 1 and int(np.sum(np.asarray(res.neutral))) == 2
+    m = np.asarray(model.mass)
+    n = m.shape[0]
+    k = np.asarray(model.stiffness - model.centripetal + model.peak_family_stiffness_matrix())
+    c = np.asarray(model.damping + model.gyroscopic + model.family_damping_matrix())
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
+    lam = np.real(np.linalg.eigvals(a))
+    lam = np.sort(lam[np.argsort(np.abs(lam))[2:]])  # drop the rigid rotation's double zero
+    got = np.sort(np.asarray(res.growth_rates)[~np.asarray(res.neutral)])
+    np.testing.assert_allclose(got, lam, rtol=5e-4)  # RK4 numerical damping at ρh = 0.1
+    assert res.stable
