@@ -98,3 +98,18 @@ def test_dynamics_user_errors(capsys, argv, needle):
     assert rc == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], err
+
+
+def test_modes_floquet(capsys):
+    """`modes --floquet`: the parametric stability of stage I at its speed (the time-varying energy-method
+    stiffness, contacts closed) is reported next to the modes, rigid rotation set apart."""
+    rc, out, err = _run(capsys, ["modes", "--preset", "ngw3-sugar-mill", "--stage", "I", "--floquet", "--json"])
+    assert rc == 0, err
+    fq = json.loads(out)["floquet"]
+    assert fq["stable"] and fq["max_growth_rate_per_s"] < 0 and fq["spectral_radius"] < 1
+    assert fq["rigid_body_modes"] == 1 and fq["steps_per_period"] >= 128
+    assert fq["period_s"] == pytest.approx(60.0 / 1200.0 / (25 * (1 - 1 / (1 + 113 / 25))), rel=1e-9)
+    for argv, words in ((["modes", "--preset", "lin-parker-1999", "--floquet"], "needs a mesh frequency"),
+                        (["modes", "--preset", "ngw3-sugar-mill", "--floquet"], "--stage")):
+        rc, out, err = _run(capsys, argv)
+        assert rc == 2 and words in err, (argv, err)

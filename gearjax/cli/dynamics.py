@@ -366,6 +366,32 @@ def _check_pin_errors(model, info, pins, st_res, st_ls) -> None:
 
 
 # --------------------------------------------------------------------------------------- modes
+def floquet_report(model) -> dict:
+    """Parametric stability at the operating speed (:func:`gearjax.floquet.floquet`) of the model with
+    its contacts closed (backlash law "none"): the time-varying mesh stiffness over one mesh period."""
+    import dataclasses
+
+    import equinox as eqx
+
+    from .. import floquet
+    from ..solve import mesh_period
+
+    if model.n_meshes == 0 or not bool(np.all(np.asarray(model.meshes.frequency) > 0)):
+        raise UserError("`--floquet` needs a mesh frequency: this model has none (a lumped stage without tooth "
+                        "numbers, or no input speed); its coefficients are constant, so the modes already "
+                        "decide its stability")
+    linear = eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
+    res = floquet.floquet(linear, period=float(mesh_period(model)))
+    elastic = ~np.asarray(res.neutral)
+    mu = np.asarray(res.multipliers)[elastic]
+    return {
+        "period_s": res.period, "steps_per_period": res.steps_per_period, "rigid_body_modes": res.n_rigid,
+        "max_growth_rate_per_s": res.max_growth_rate, "spectral_radius": res.spectral_radius,
+        "stable": res.stable, "largest_multipliers_abs": np.abs(mu)[:6].tolist(),
+        "contacts": "closed (backlash law 'none')",
+    }
+
+
 def cmd_modes(args) -> int:
 
     _check_common(args)
@@ -376,6 +402,9 @@ def cmd_modes(args) -> int:
 
     if is_oscillator(source[0]):
         raise not_for_oscillator("modes")
+    if getattr(args, "floquet", False) and getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
+        raise UserError("`--floquet` analyses one stage (a whole train's meshes run at different frequencies, "
+                        "with no common period in general): add `--stage NAME`")
     if getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
 
         with Progress("modes", total=1, quiet=args.quiet) as prog:  # assembling a whole train takes seconds
@@ -409,7 +438,13 @@ def cmd_modes(args) -> int:
         prog.update(note=f"model built ({model.n_dofs} dofs); solving the eigenproblem")
         rep = modes_report(model, info)
         prog.update(note="modes done")
+        if getattr(args, "floquet", False):
+            rep["floquet"] = floquet_report(model)
     rep["source"] = src
+    if "floquet" in rep and not rep["floquet"]["stable"]:
+        warnings.warn(f"parametrically unstable at this speed: a Floquet multiplier of modulus "
+                      f"{rep['floquet']['spectral_radius']:.6g} > 1 (growth {rep['floquet']['max_growth_rate_per_s']:.4g} 1/s) "
+                      "from the mesh-stiffness variation", stacklevel=1)
     if not rep["stable"]:  # one line on stderr (gearjax.cli prints warnings), also in --json
         warnings.warn(f"{rep['instability']} (carrier speed {rep['carrier_speed_rad_s']:.6g} rad/s)", stacklevel=1)
     _modes_files(out, args, rep, f"Natural frequencies by mode type, N = {info.n_planets} planets (Lin & Parker 1999)")
@@ -427,6 +462,12 @@ def cmd_modes(args) -> int:
         if not g["stable"]:
             note += f"  UNSTABLE: grows at {g['growth_rate_per_s']:.4g} 1/s"
         print(f"{i + 1:>3}  {g['frequency_hz']:>15.2f}  {g['type']:<14}{g['multiplicity']:>12}{note}")
+    if "floquet" in rep:
+        fq = rep["floquet"]
+        verdict = "stable" if fq["stable"] else "UNSTABLE"
+        print(f"parametric stability (Floquet, one mesh period {fq['period_s'] * 1e3:.6g} ms, contacts closed): "
+              f"{verdict}, largest |multiplier| {fq['spectral_radius']:.6f}, growth rate "
+              f"{fq['max_growth_rate_per_s']:.4g} 1/s")
     return 0
 
 
@@ -657,6 +698,7 @@ MODES_EPILOG = """examples:
   gearjax modes --preset lin-parker-1999 --planets 4       Lin & Parker 1999 Table 2 frequencies
   gearjax modes --preset ngw3-sugar-mill --stage II --json  one stage of a multi-stage system
   gearjax modes --preset micro3 --out m3 --plot              the whole train; m3/modes.json, m3/modes.png
+  gearjax modes --preset ngw3-sugar-mill --stage I --floquet  and the parametric stability at that speed
 """
 
 SIMULATE_EPILOG = f"""examples:
@@ -687,6 +729,9 @@ def add_subcommands(sub) -> None:
     p.add_argument("--speed-rpm", type=float, help="input (sun) speed [rpm] (default: the file's speed)")
     p.add_argument("--gyroscopic", action="store_true",
                    help="include the rotating-frame (gyroscopic and centripetal) terms at the carrier speed")
+    p.add_argument("--floquet", action="store_true",
+                   help="also the parametric stability at the operating speed: Floquet multipliers of one mesh "
+                        "period with the time-varying mesh stiffness, contacts closed (one stage)")
     add_output_args(p)
     p.set_defaults(func=cmd_modes)
 
