@@ -109,7 +109,7 @@ def _check_period(model: GearTrainModel, period: float) -> None:
 
 
 def monodromy_matrix(model: GearTrainModel, y0: ArrayLike, *, period: ArrayLike, steps_per_period: int) -> Array:
-    """Φ = ∂P/∂y (2n, 2n) of the RK4 period map P over [0, `period`] [s] at `y0` = (q, q̇) in
+    """Φ = ∂P/∂y (2n, 2n) of the RK4 period map P over one `period` [s] from t = 0 at `y0` = (q, q̇) in
     physical units, with `steps_per_period` constant steps; Φ is returned in the solver's scaled
     state (its eigenvalues are those of the physical Φ: the scaling is a similarity). Pure JAX."""
     sp = int(steps_per_period)

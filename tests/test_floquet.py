@@ -103,3 +103,26 @@ def test_planetary_stage_rigid_rotation_is_neutral():
     got = np.sort(np.asarray(res.growth_rates)[~np.asarray(res.neutral)])
     np.testing.assert_allclose(got, lam, rtol=5e-4)  # RK4 numerical damping at ρh = 0.1
     assert res.stable
+
+
+def test_monodromy_matrix_vmaps_over_models():
+    """`monodromy_matrix` under jax.vmap over the stiffness fluctuation gives each lane's multipliers."""
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    from gearjax.floquet import monodromy_matrix
+
+    base = mathieu(0.0, 1.0)
+    mus = jnp.asarray([0.0, 0.01, 0.02])
+    period = 1.0 / float(base.meshes.frequency[0])
+
+    def phi(mu):
+        m = eqx.tree_at(lambda mm: mm.meshes.k_cos, base, jnp.reshape(mu * base.meshes.k_mean, (1, 1)))
+        return monodromy_matrix(m, jnp.zeros(2), period=period, steps_per_period=400)
+
+    phis = jax.vmap(phi)(mus)
+    for i, mu in enumerate([0.0, 0.01, 0.02]):
+        got = np.sort(np.abs(np.linalg.eigvals(np.asarray(phis[i]))))
+        want = np.sort(np.abs(np.asarray(floquet(mathieu(mu, 1.0), steps_per_period=400).multipliers)))
+        np.testing.assert_allclose(got, want, rtol=1e-12)
