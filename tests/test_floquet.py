@@ -126,3 +126,65 @@ def test_monodromy_matrix_vmaps_over_models():
         got = np.sort(np.abs(np.linalg.eigvals(np.asarray(phis[i]))))
         want = np.sort(np.abs(np.asarray(floquet(mathieu(mu, 1.0), steps_per_period=400).multipliers)))
         np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def _torsional_stage(teeth, g_k=0.05):
+    """Lin & Parker's Table 1 stage as a torsional model, N = 3, undamped, sun and ring mesh
+    stiffness k̄(1 + G_k cos 2πp), with tooth numbers that set the mesh phasing."""
+    from gearjax.builders import Member, planetary_stage
+    from gearjax.mesh_forms import HarmonicStiffness
+
+    zs, zp, zr = teeth
+
+    def mem(m, i_r2, d_mm, kb, kt, z):
+        return Member(mass=m, inertia_over_r2=i_r2, base_radius=d_mm / 2e3, bearing_stiffness=kb,
+                      torsional_stiffness=kt, teeth=z, bearing_damping=0.0, torsional_damping=0.0)
+
+    k = HarmonicStiffness(5e8, g_k * 5e8, 0.0)
+    model, _ = planetary_stage(
+        mem(0.40, 0.39, 77.4, 1e8, 0.0, zs), mem(2.35, 3.00, 275.0, 1e8, 1e9, zr),
+        mem(5.43, 6.29, 176.8, 1e8, 0.0, None), mem(0.66, 0.61, 100.3, 1e8, 0.0, zp),
+        n_planets=3, sun_mesh_stiffness=k, ring_mesh_stiffness=k, pressure_angle_sun=math.radians(24.6),
+        model="torsional", input_speed=100.0, n_harmonics=1)
+    return model
+
+
+def test_mesh_phasing_suppresses_rotational_parametric_instability():
+    """A rotational mode (every planet moving alike) is excited parametrically at Ω = 2ω_i through
+    Σ_n k_n(t): with Z_s/N an integer the planet meshes are in phase and first-order averaging of
+    its modal Mathieu equation gives σ = A/(4ω_i), A the first-harmonic amplitude of
+    φ_iᵀ K(t) φ_i (mass-normalised φ_i); with Z_s/N not an integer (sequential phasing) the sum
+    over planets vanishes and so does the instability (Lin & Parker 2002)."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    from gearjax import dynamics
+
+    in_phase = _torsional_stage((21, 30, 81))  # 21/3, 81/3 integers
+    sequential = _torsional_stage((22, 29, 80))  # 22/3, 80/3 not
+    assert np.allclose(np.asarray(in_phase.meshes.phase), 0.0)
+    m_mat = np.asarray(in_phase.mass)
+    lam, vec = np.linalg.eig(np.linalg.solve(m_mat, np.asarray(dynamics.effective_stiffness(in_phase))))
+    order = np.argsort(lam.real)
+    lam, vec = lam.real[order], vec.real[:, order]
+    rows = np.asarray(in_phase.meshes.rows)
+    rotational = [i for i in range(1, lam.size)  # skip the rigid rotation; simple roots only
+                  if np.all(np.abs(np.delete(lam, i) - lam[i]) > 1e-6 * lam[i])]
+    # torsional model, 3 + N dofs: 4 rotational modes (one the rigid rotation) and one planet-mode
+    # frequency of multiplicity N − 1 = 2 (Lin & Parker 1999)
+    assert abs(lam[0]) < 1e-6 * lam[-1] and len(rotational) == 3
+    for i in rotational:
+        phi = vec[:, i] / math.sqrt(vec[:, i] @ m_mat @ vec[:, i])
+        w = math.sqrt(lam[i])
+        f = 2.0 * w / (2.0 * math.pi)
+        ts = np.arange(256) / 256 / f
+        per_model = []
+        for model in (in_phase, sequential):
+            m = eqx.tree_at(lambda mm: mm.meshes.frequency, model, jnp.full(model.n_meshes, f))
+            per_model.append((m, floquet(m).max_growth_rate))
+        m0 = per_model[0][0]
+        dk = np.asarray(dynamics.mesh_stiffness(m0, jnp.asarray(ts))) - np.asarray(m0.meshes.k_mean)
+        amp = 2.0 * abs(np.fft.rfft((dk * (rows @ phi) ** 2).sum(axis=1))[1]) / ts.size
+        predicted = amp / (4.0 * w)
+        assert per_model[0][1] == pytest.approx(predicted, rel=0.03), i
+        assert abs(per_model[1][1]) < 1e-3 * predicted, i
