@@ -15,6 +15,8 @@ instability caused by mesh stiffness variation", J. Sound Vib. 249(1), 129–145
   scaled state. Pure JAX: ``jit`` and ``vmap`` over models work.
 - :func:`floquet`: the multipliers, their growth rates and a stability verdict
   (:class:`FloquetResult`); rigid-body modes (multiplier 1, a Jordan block) are set apart.
+- :func:`stability_chart`: the largest growth rate over a range of mesh frequencies (a speed
+  sweep of the parametric stability, the charts of Lin & Parker 2002), lanes under ``vmap``.
 
 For a model without a backlash law and without further force families (clutches, tooth friction)
 the equations are linear, the variational equation does not depend on the motion, and the result
@@ -49,11 +51,13 @@ from .dynamics import make_system, natural_frequencies, to_scaled_state
 from .model import GearTrainModel
 from .nonlinear import _run
 
-__all__ = ["FloquetResult", "monodromy_matrix", "floquet"]
+__all__ = ["FloquetResult", "StabilityChart", "monodromy_matrix", "floquet", "stability_chart"]
 
 #: default ρh of the monodromy's RK4 steps (tighter than the simulation default 0.5: RK4 damps a
 #: mode of frequency ω numerically by a damping ratio ≈ (ωh)⁵/144, ≤ 7e-8 at ρh = 0.1)
 STABILITY_FLOQUET = 0.1
+#: |μ| ≤ 1 + this counts as not growing (round-off of the eigenvalues of an undamped, neutral Φ)
+NEUTRAL_TOLERANCE = 1e-8
 #: default least number of RK4 steps per period (the unstable modes turn by ≈ π per period)
 MIN_STEPS = 128
 
@@ -89,8 +93,9 @@ class FloquetResult(eqx.Module):
 
     @property
     def stable(self) -> bool:
-        """True when every elastic multiplier lies inside the unit circle (σ < 0)."""
-        return self.max_growth_rate < 0.0
+        """True when no elastic multiplier lies outside the unit circle by more than
+        :data:`NEUTRAL_TOLERANCE` (a neutral multiplier of an undamped mode counts as stable)."""
+        return self.spectral_radius <= 1.0 + NEUTRAL_TOLERANCE
 
 
 def _check_period(model: GearTrainModel, period: float) -> None:
@@ -184,3 +189,124 @@ def floquet(
         neutral[np.argsort(np.abs(mu - 1.0), kind="stable")[: 2 * n_rigid]] = True
     return FloquetResult(multipliers=jnp.asarray(mu), growth_rates=jnp.asarray(sigma), neutral=jnp.asarray(neutral),
                          period=T, steps_per_period=int(sp), n_rigid=n_rigid)
+
+
+class StabilityChart(eqx.Module):
+    """:func:`stability_chart` results, one entry per mesh frequency (numpy arrays).
+
+    - `mesh_frequency` (S,) [Hz] of the model's slowest mesh; `max_growth_rate` (S,) [1/s], the
+      largest σ of the elastic multipliers; `spectral_radius` (S,); `stable` (S,) bool (as
+      :attr:`FloquetResult.stable`);
+      `steps_per_period` (S,) int; `n_rigid` (static).
+    """
+
+    mesh_frequency: np.ndarray
+    max_growth_rate: np.ndarray
+    spectral_radius: np.ndarray
+    stable: np.ndarray
+    steps_per_period: np.ndarray
+    n_rigid: int = eqx.field(static=True)
+
+
+def _at_frequency(model: GearTrainModel, ratio):
+    """`model` run `ratio` times as fast: mesh and transmission-error frequencies × ratio, the
+    rotating-frame matrices (stored as G·Ω_c and K_Ω·Ω_c²) × ratio and × ratio²."""
+    mf = model.meshes
+    return eqx.tree_at(lambda m: (m.meshes.frequency, m.meshes.te_freq, m.gyroscopic, m.centripetal), model,
+                       (mf.frequency * ratio, mf.te_freq * ratio, model.gyroscopic * ratio,
+                        model.centripetal * ratio**2))
+
+
+def stability_chart(
+    model: GearTrainModel,
+    mesh_frequencies: ArrayLike,
+    *,
+    stability: float = STABILITY_FLOQUET,
+    step_grid: int | None = 4,
+    chunk_size: int = 64,
+    progress=None,
+) -> StabilityChart:
+    """Parametric stability of `model` (contacts closed) at each of `mesh_frequencies` [Hz].
+
+    Each value runs the model at a new speed: every mesh and transmission-error frequency is
+    scaled by f / f₀ (f₀ the model's slowest mesh frequency, which becomes f), and the
+    rotating-frame terms by the speed ratio (G·Ω_c linearly, K_Ω·Ω_c² quadratically), as a change
+    of input speed does. The backlash law is set to "none" (teeth in contact), so loads and
+    transmission errors, being additive, do not enter: this is the stability of the linear
+    time-varying system. Lanes with equal step counts (rounded up to `step_grid` points per
+    doubling, see :func:`gearjax.sweep.grid_step_count`) run together under ``jax.vmap`` in chunks
+    of `chunk_size`; `progress`: a callable ``progress(n_done, note)`` or None.
+
+    Raises ValueError for a model with further force families (clutches, tooth friction: not linear),
+    without meshes, or for non-positive or non-finite frequencies.
+    """
+    import dataclasses
+
+    from .dynamics import max_rate
+    from .sweep import grid_step_count
+
+    if not is_concrete(model):
+        raise ValueError("`stability_chart` needs a concrete model.")
+    if model.elements:
+        raise ValueError("`stability_chart` handles meshes, supports and loads only; this model has "
+                         f"{[type(e).__name__ for e in model.elements]} (not linear in the state).")
+    if model.n_meshes == 0:
+        raise ValueError("`stability_chart` needs a model with meshes.")
+    f = np.asarray(mesh_frequencies, dtype=float).ravel()
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError("`mesh_frequencies` must be a non-empty array of finite frequencies > 0 [Hz].")
+    f0 = float(np.min(np.asarray(model.meshes.frequency)))
+    if not f0 > 0:
+        raise ValueError("the model's mesh frequencies must be > 0 (give the stage a speed and tooth numbers).")
+    linear = eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
+    ratios = f / f0
+    rotating = bool(np.any(np.asarray(model.gyroscopic) != 0) or np.any(np.asarray(model.centripetal) != 0))
+    rho_fixed = None if rotating else max_rate(linear)  # without rotating-frame terms ρ does not change
+    sps = np.array([grid_step_count(max(MIN_STEPS, int(math.ceil(
+        (max_rate(_at_frequency(linear, float(r))) if rotating else rho_fixed) / fi / stability))), step_grid)
+        for r, fi in zip(ratios, f)], dtype=int)
+    system0 = make_system(linear)
+    n = linear.n_dofs
+    y0 = jnp.zeros(2 * n)
+
+    @eqx.filter_jit
+    def lanes(rs, sp: int):
+        def one(r):
+            m = _at_frequency(linear, r)
+            system = make_system(m, scales=system0.scales)
+            h = system.scales.omega_ref / (f0 * r) / sp
+            return jax.jacfwd(lambda y: _run(system, y, 0, sp, h))(y0)
+
+        return jax.vmap(one)(rs)
+
+    n_rigid = _rigid_modes(linear)
+    sigma = np.empty(f.size)
+    radius = np.empty(f.size)
+    done = 0
+    for sp in sorted(set(sps.tolist())):
+        idx = np.flatnonzero(sps == sp)
+        for start in range(0, idx.size, int(chunk_size)):
+            part = idx[start:start + int(chunk_size)]
+            rs = np.zeros(int(chunk_size))
+            rs[: part.size] = ratios[part]
+            rs[part.size:] = ratios[part[-1]]  # pad to one compiled shape
+            phis = np.asarray(lanes(jnp.asarray(rs), int(sp)))[: part.size]
+            for k, i in enumerate(part):
+                mu = np.linalg.eigvals(phis[k])
+                keep = np.ones(mu.size, bool)
+                if n_rigid:
+                    keep[np.argsort(np.abs(mu - 1.0), kind="stable")[: 2 * n_rigid]] = False
+                a = np.abs(mu[keep])
+                radius[i] = float(np.max(a)) if a.size else 0.0
+                with np.errstate(divide="ignore"):
+                    sigma[i] = float(np.log(radius[i]) * f[i]) if a.size else -np.inf
+            done += part.size
+            if progress is not None:
+                progress(done, f"{sp} steps per period")
+    if not np.all(np.isfinite(radius)):
+        bad = f[~np.isfinite(radius)]
+        raise ValueError(f"non-finite monodromy at mesh frequencies {bad[:5].tolist()} Hz: raise the step count "
+                         "(`stability` smaller) or check the model for NaN.")
+    return StabilityChart(mesh_frequency=f, max_growth_rate=sigma, spectral_radius=radius,
+                          stable=radius <= 1.0 + NEUTRAL_TOLERANCE,
+                          steps_per_period=sps, n_rigid=n_rigid)

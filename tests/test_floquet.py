@@ -188,3 +188,25 @@ def test_mesh_phasing_suppresses_rotational_parametric_instability():
         predicted = amp / (4.0 * w)
         assert per_model[0][1] == pytest.approx(predicted, rel=0.03), i
         assert abs(per_model[1][1]) < 1e-3 * predicted, i
+
+
+def test_stability_chart_matches_floquet_and_finds_the_mathieu_tongue():
+    """The chart's lanes equal `floquet` at the same frequency, and over the principal region of the
+    Mathieu equation it is unstable exactly inside 1 ± μ/4 (undamped)."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    from gearjax.floquet import stability_chart
+
+    mu, w = 0.02, 1000.0
+    model = mathieu(mu, 1.0, w=w)
+    f0 = float(model.meshes.frequency[0])
+    ratios = np.array([1 - 1.3 * mu / 4, 1 - 0.7 * mu / 4, 1.0, 1 + 0.7 * mu / 4, 1 + 1.3 * mu / 4, 1.5])
+    chart = stability_chart(model, f0 * ratios, chunk_size=4)
+    np.testing.assert_array_equal(chart.stable, [True, False, False, False, True, True])
+    for r, sigma in zip(ratios, chart.max_growth_rate):
+        m = eqx.tree_at(lambda mm: mm.meshes.frequency, model, jnp.asarray([f0 * r]))
+        single = floquet(m, steps_per_period=int(chart.steps_per_period[list(ratios).index(r)]))
+        assert sigma == pytest.approx(single.max_growth_rate, abs=1e-9 * w)
+    with pytest.raises(ValueError, match="finite frequencies"):
+        stability_chart(model, [f0, -1.0])
