@@ -29,7 +29,9 @@ frequency ω it adds a numerical damping ratio ≈ (ωh)⁵/144 (so a slower par
 masked). The default step count is ρh ≤ 0.1 at the fastest rate ρ
 (:func:`gearjax.solve.fixed_step_count`: numerical damping ratio ≤ 7e-8) and at least 128 steps per
 period. Measured (``tests/test_floquet.py``): on the Mathieu equation at its principal resonance
-(ωT = π) 128 steps give the growth rate to 1.4e-10 ω against 3 200 steps; on Lin & Parker's
+(ωT = π) 128 steps give the growth rate to 1.4e-10 ω against 3 200 steps (for the smooth
+Fourier stiffness; the rectangular-wave law jumps, which makes RK4 first order: about 4e-4
+relative at 128 steps); on Lin & Parker's
 stage at constant stiffness every growth rate equals Re λ of the state matrix to 2e-4 relative
 (0.005 1/s on a mode at ω = 6.1e4 rad/s, ζ = 5e-4).
 
@@ -39,6 +41,7 @@ Units: SI (s, 1/s).
 from __future__ import annotations
 
 import math
+import warnings
 
 import equinox as eqx
 import jax
@@ -47,7 +50,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from ._arrays import is_concrete
-from .dynamics import make_system, natural_frequencies, to_scaled_state
+from .dynamics import make_system, to_scaled_state
 from .model import GearTrainModel
 from .nonlinear import _run
 
@@ -58,6 +61,8 @@ __all__ = ["FloquetResult", "StabilityChart", "monodromy_matrix", "floquet", "st
 STABILITY_FLOQUET = 0.1
 #: |μ| ≤ 1 + this counts as not growing (round-off of the eigenvalues of an undamped, neutral Φ)
 NEUTRAL_TOLERANCE = 1e-8
+#: a rigid-body multiplier lies within this of 1 (a Jordan block at 1 splits by ~√ε‖Φ‖ in round-off)
+NEUTRAL_RADIUS = 1e-4
 #: default least number of RK4 steps per period (the unstable modes turn by ≈ π per period)
 MIN_STEPS = 128
 
@@ -67,9 +72,12 @@ class FloquetResult(eqx.Module):
 
     - `multipliers` (2n,) complex: eigenvalues μ of the monodromy matrix, by descending |μ|.
     - `growth_rates` (2n,) [1/s]: σ = ln|μ| / T, same order.
-    - `neutral` (2n,) bool: the 2·`n_rigid` multipliers nearest 1, set apart as rigid-body motion
-      (a free rotation is neutral, not unstable).
-    - `period` [s]; `steps_per_period`; `n_rigid` (static): rigid-body modes of the model.
+    - `neutral` (2n,) bool: the `n_neutral` multipliers nearest 1 (each within
+      :data:`NEUTRAL_RADIUS`), set apart as rigid-body motion: a free rotation is neutral, not
+      unstable. `n_neutral` is the number of zero roots of the mean-coefficient state matrix
+      (two per free undamped rigid mode, one per rigid mode with a damper to ground).
+    - `period` [s]; `steps_per_period`; `n_rigid` (static): rigid-body modes (zero eigenvalues of
+      M⁻¹K at the mean stiffness).
     """
 
     multipliers: Array
@@ -78,6 +86,7 @@ class FloquetResult(eqx.Module):
     period: float = eqx.field(static=True)
     steps_per_period: int = eqx.field(static=True)
     n_rigid: int = eqx.field(static=True)
+    n_neutral: int = eqx.field(static=True, default=0)
 
     @property
     def max_growth_rate(self) -> float:
@@ -98,19 +107,29 @@ class FloquetResult(eqx.Module):
         return self.spectral_radius <= 1.0 + NEUTRAL_TOLERANCE
 
 
+def _is_linear(model: GearTrainModel) -> bool:
+    """No backlash law and no further force families: the equations are linear in the state."""
+    return model.meshes.backlash_law == "none" and not model.elements
+
+
 def _check_period(model: GearTrainModel, period: float) -> None:
-    """`period` must hold a whole number of cycles of every mesh and load excitation."""
-    freqs = [np.asarray(model.meshes.frequency), np.asarray(model.meshes.te_freq).ravel(),
-             np.asarray(model.loads.freq)[np.asarray(model.loads.amp) != 0]]
-    f = np.concatenate([np.ravel(x) for x in freqs])
+    """`period` must hold a whole number of cycles of every mesh frequency, and, for a nonlinear
+    model, of every transmission-error and load harmonic with a non-zero amplitude (in a linear
+    model these only add forcing and do not enter the monodromy)."""
+    freqs = [np.asarray(model.meshes.frequency).ravel()]
+    if not _is_linear(model):
+        freqs += [np.asarray(model.meshes.te_freq)[np.asarray(model.meshes.te_amp) != 0].ravel(),
+                  np.asarray(model.loads.freq)[np.asarray(model.loads.amp) != 0].ravel()]
+    f = np.abs(np.concatenate(freqs))
     f = f[f > 0]
     cycles = f * period
-    bad = np.abs(cycles - np.round(cycles)) > 1e-6 * np.maximum(cycles, 1.0)
-    if np.any(bad | (np.round(cycles) < 1)):
+    bad = (np.abs(cycles - np.round(cycles)) > 1e-6 * np.maximum(cycles, 1.0)) | (np.round(cycles) < 1)
+    if np.any(bad):
         raise ValueError(
             f"`period` = {period:.6g} s is not a common period of the model's excitations (frequencies "
-            f"{np.unique(f).round(6).tolist()} Hz hold {cycles[bad | (np.round(cycles) < 1)].round(4).tolist()} cycles); "
-            "pass a common period (a whole number of cycles of every mesh and load frequency).")
+            f"{np.unique(f).round(6).tolist()} Hz hold {cycles[bad].round(4).tolist()} cycles); "
+            "pass a common period (a whole number of cycles of every mesh frequency, and for a nonlinear "
+            "model of every transmission-error and load harmonic).")
 
 
 def monodromy_matrix(model: GearTrainModel, y0: ArrayLike, *, period: ArrayLike, steps_per_period: int) -> Array:
@@ -136,8 +155,41 @@ def _monodromy(system, ys, h, sp: int):
 
 
 def _rigid_modes(model: GearTrainModel) -> int:
-    w = np.asarray(natural_frequencies(model))
-    return int(np.sum(w <= 1e-6 * max(float(np.max(w)), 1e-300)))
+    """Rigid-body modes: zero eigenvalues of K φ = ω² M φ at the mean stiffness, K − K_Ω unclipped
+    (a negative eigenvalue is a divergent mode, not a rigid one)."""
+    m = np.asarray(model.mass)
+    k = np.asarray(model.stiffness - model.centripetal + model.mean_mesh_stiffness_matrix())
+    lam = np.linalg.eigvals(np.linalg.solve(m, k))
+    return int(np.sum(np.abs(lam) <= 1e-9 * max(float(np.max(np.abs(lam))), 1e-300)))
+
+
+def _zero_roots(model: GearTrainModel) -> int:
+    """Zero eigenvalues (|λ| ≤ 1e-6 ρ, ρ the largest |λ|) of the mean-coefficient state matrix
+    [[0, I], [−M⁻¹K, −M⁻¹C]], K = K_s − K_Ω + the families' mean stiffness, C = C_s + G + their damping:
+    two for a free, undamped rigid-body mode (a Jordan block), one for a rigid mode with a damper to
+    ground (its other root −c/m is an ordinary decaying one), none for a divergent mode (K − K_Ω
+    not positive: a real pair ±√·, which is unstable, not neutral). Each gives one multiplier 1."""
+    m = np.asarray(model.mass)
+    k = np.asarray(model.stiffness - model.centripetal + model.mean_mesh_stiffness_matrix())
+    c = np.asarray(model.damping + model.gyroscopic + model.family_damping_matrix())
+    n = m.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
+    lam = np.abs(np.linalg.eigvals(a))
+    return int(np.sum(lam <= 1e-6 * max(float(np.max(lam)), 1e-300)))
+
+
+def _neutral(mu: np.ndarray, n_zero: int) -> np.ndarray:
+    """The `n_zero` multipliers nearest 1, each within :data:`NEUTRAL_RADIUS` of it (a warning
+    when fewer are found): the rigid-body motion, set apart from the stability verdict."""
+    neutral = np.zeros(mu.shape, bool)
+    if n_zero:
+        near = np.argsort(np.abs(mu - 1.0), kind="stable")[:n_zero]
+        near = near[np.abs(mu[near] - 1.0) <= NEUTRAL_RADIUS]
+        neutral[near] = True
+        if near.size < n_zero:
+            warnings.warn(f"floquet: {n_zero} rigid-body multipliers expected at 1, {near.size} found within "
+                          f"{NEUTRAL_RADIUS:g} of it; the others count as elastic", RuntimeWarning, stacklevel=3)
+    return neutral
 
 
 def floquet(
@@ -171,6 +223,12 @@ def floquet(
     _check_period(model, T)
     sp = (fixed_step_count(model, T, stability=stability, min_steps=MIN_STEPS) if steps_per_period is None
           else int(steps_per_period))
+    if not _is_linear(model) and isinstance(y0, str):
+        warnings.warn(f"floquet: the model is nonlinear (backlash law {model.meshes.backlash_law!r}"
+                      f"{', further force families' if model.elements else ''}) and y0={y0!r}: the multipliers are "
+                      "those of the motion from that state, which are the Floquet multipliers of a periodic orbit "
+                      "only if it lies on one; pass a state on the orbit (e.g. a settled run's end state)",
+                      RuntimeWarning, stacklevel=2)
     system = make_system(model)
     ys = _initial_state(model, system, None if isinstance(y0, str) and y0 == "static" else y0)
     h = system.scales.omega_ref * T / sp
@@ -183,12 +241,10 @@ def floquet(
     mu = mu[order]
     with np.errstate(divide="ignore"):
         sigma = np.log(np.abs(mu)) / T
-    n_rigid = _rigid_modes(model)
-    neutral = np.zeros(mu.shape, bool)
-    if n_rigid:
-        neutral[np.argsort(np.abs(mu - 1.0), kind="stable")[: 2 * n_rigid]] = True
+    n_zero = _zero_roots(model)
+    neutral = _neutral(mu, n_zero)
     return FloquetResult(multipliers=jnp.asarray(mu), growth_rates=jnp.asarray(sigma), neutral=jnp.asarray(neutral),
-                         period=T, steps_per_period=int(sp), n_rigid=n_rigid)
+                         period=T, steps_per_period=int(sp), n_rigid=_rigid_modes(model), n_neutral=n_zero)
 
 
 class StabilityChart(eqx.Module):
@@ -280,6 +336,7 @@ def stability_chart(
         return jax.vmap(one)(rs)
 
     n_rigid = _rigid_modes(linear)
+    n_zero = _zero_roots(linear)  # the rotating-frame terms scale with speed: recounted per lane if present
     sigma = np.empty(f.size)
     radius = np.empty(f.size)
     done = 0
@@ -293,10 +350,8 @@ def stability_chart(
             phis = np.asarray(lanes(jnp.asarray(rs), int(sp)))[: part.size]
             for k, i in enumerate(part):
                 mu = np.linalg.eigvals(phis[k])
-                keep = np.ones(mu.size, bool)
-                if n_rigid:
-                    keep[np.argsort(np.abs(mu - 1.0), kind="stable")[: 2 * n_rigid]] = False
-                a = np.abs(mu[keep])
+                nz = _zero_roots(_at_frequency(linear, float(ratios[i]))) if rotating else n_zero
+                a = np.abs(mu[~_neutral(mu, nz)])
                 radius[i] = float(np.max(a)) if a.size else 0.0
                 with np.errstate(divide="ignore"):
                     sigma[i] = float(np.log(radius[i]) * f[i]) if a.size else -np.inf

@@ -38,8 +38,8 @@ def test_mathieu_growth_rate_at_principal_resonance(zeta):
     mu = 0.02
     res = floquet(mathieu(mu, 1.0, zeta), steps_per_period=400)
     sigma = res.max_growth_rate
-    # first-order averaging; the O(μ²) shift of the resonance changes σ by ~μ² ω
-    assert sigma == pytest.approx(averaged_rate(mu, 1.0, zeta), abs=2e-3 * mu * 1000.0)
+    # first-order averaging (measured: 6e-5 of μω apart at the tongue centre)
+    assert sigma == pytest.approx(averaged_rate(mu, 1.0, zeta), abs=1e-3 * mu * 1000.0)
     assert not res.stable
     assert res.n_rigid == 0
 
@@ -210,3 +210,62 @@ def test_stability_chart_matches_floquet_and_finds_the_mathieu_tongue():
         assert sigma == pytest.approx(single.max_growth_rate, abs=1e-9 * w)
     with pytest.raises(ValueError, match="finite frequencies"):
         stability_chart(model, [f0, -1.0])
+
+
+def _two_masses(mu, ratio, ground_damper=0.0, w=1000.0):
+    """Two unit masses joined by one mesh k̄(1 + μ cos Ωt), k̄ = w²/2 (elastic ω = w), Ω = w·ratio
+    (the second instability tongue, where the multipliers are real and near +1); mass 1 on an
+    optional damper to ground, so that the rigid rotation is damped."""
+    k = w**2 / 2
+    return _model(np.eye(2), np.zeros((2, 2)), [[1.0, -1.0]], damping=np.diag([ground_damper, 0.0]),
+                  k_mean=k, k_cos=[[mu * k]], k_sin=[[0.0]], mesh_freq=w * ratio / (2 * math.pi))
+
+
+def test_damped_rigid_mode_does_not_hide_an_instability():
+    """A rigid mode with a damper to ground has multipliers (1, e^{−γT}), not a double 1: only one is
+    neutral, so an unstable multiplier just above 1 is not set aside (a regression found in review)."""
+    mu = 0.3
+    ratios = np.linspace(0.95, 1.0, 26)
+    rates = [floquet(_two_masses(mu, r), steps_per_period=400).max_growth_rate for r in ratios]
+    r_best = float(ratios[int(np.argmax(rates))])
+    sigma_p = max(rates)
+    assert sigma_p > 1.0  # undamped: inside the tongue
+    res = floquet(_two_masses(mu, r_best, ground_damper=2.0 * sigma_p), steps_per_period=400)
+    assert res.n_neutral == 1 and int(np.sum(np.asarray(res.neutral))) == 1
+    assert not res.stable and res.max_growth_rate > 0.0
+
+
+def test_divergent_rotating_frame_mode_is_not_called_rigid():
+    """Lin & Parker's stage at a carrier speed where K − K_Ω is no longer positive: the constant-
+    coefficient system has a root with Re λ > 0, which must make the Floquet verdict unstable."""
+    from gearjax.builders import load_lumped_stage_preset
+
+    model, _ = load_lumped_stage_preset("lin-parker-1999", n_planets=3, gyroscopic=True, carrier_speed=5000.0)
+    m = np.asarray(model.mass)
+    n = m.shape[0]
+    k = np.asarray(model.stiffness - model.centripetal + model.mean_mesh_stiffness_matrix())
+    c = np.asarray(model.damping + model.gyroscopic + model.family_damping_matrix())
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
+    growth = float(np.max(np.real(np.linalg.eigvals(a))))
+    assert growth > 1.0
+    res = floquet(model, period=1e-3)
+    assert not res.stable
+    assert res.max_growth_rate == pytest.approx(growth, rel=1e-3)
+
+
+def test_two_rigid_modes_joined_by_a_damper():
+    """Two free pairs joined by a damper (as a slipping clutch joins two shafts): the state matrix has
+    three zero roots, not four, so three multipliers are neutral and the unstable one is kept."""
+    w = 1000.0
+    k = w**2 / 2
+
+    def model(c):
+        cm = c * np.array([[0, 0, 0, 0], [0, 1, -1, 0], [0, -1, 1, 0], [0, 0, 0, 0]], float)
+        return _model(np.eye(4), np.zeros((4, 4)), [[1, -1, 0, 0], [0, 0, 1, -1]], damping=cm,
+                      k_mean=[k, 3.3 * k], k_cos=[[0.3 * k], [0.0]], k_sin=[[0.0], [0.0]],
+                      mesh_freq=w * 0.992 / (2 * math.pi))
+
+    sigma_p = floquet(model(0.0), steps_per_period=400).max_growth_rate
+    assert sigma_p > 1.0
+    res = floquet(model(2.0 * sigma_p), steps_per_period=400)
+    assert res.n_neutral == 3 and not res.stable

@@ -442,9 +442,11 @@ def cmd_modes(args) -> int:
             rep["floquet"] = floquet_report(model)
     rep["source"] = src
     if "floquet" in rep and not rep["floquet"]["stable"]:
-        warnings.warn(f"parametrically unstable at this speed: a Floquet multiplier of modulus "
+        cause = ("from the mesh-stiffness variation" if rep["stable"] else
+                 "(the constant-stiffness modes are already unstable)")
+        warnings.warn(f"unstable at this speed: a Floquet multiplier of modulus "
                       f"{rep['floquet']['spectral_radius']:.6g} > 1 (growth {rep['floquet']['max_growth_rate_per_s']:.4g} 1/s) "
-                      "from the mesh-stiffness variation", stacklevel=1)
+                      f"{cause}", stacklevel=1)
     if not rep["stable"]:  # one line on stderr (gearjax.cli prints warnings), also in --json
         warnings.warn(f"{rep['instability']} (carrier speed {rep['carrier_speed_rad_s']:.6g} rad/s)", stacklevel=1)
     _modes_files(out, args, rep, f"Natural frequencies by mode type, N = {info.n_planets} planets (Lin & Parker 1999)")
