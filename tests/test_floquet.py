@@ -91,7 +91,7 @@ def test_planetary_stage_rigid_rotation_is_neutral():
 
     model, _ = load_lumped_stage_preset("lin-parker-1999", n_planets=3)
     assert float(np.max(np.abs(np.asarray(model.meshes.k_cos)))) == 0.0  # constant stiffness
-    res = floquet(model, period=1e-3)
+    res = floquet(model, period=2.5e-4)  # constant coefficients: any period
     assert res.n_rigid == 1 and int(np.sum(np.asarray(res.neutral))) == 2
     m = np.asarray(model.mass)
     n = m.shape[0]
