@@ -35,6 +35,7 @@ _PUBLIC = {
     "load_sharing": "analysis", "dynamic_factor": "analysis", "spectrum": "analysis",
     "continuation": "sweep", "SweepResult": "sweep",
     "poincare_points": "nonlinear", "largest_lyapunov_exponent": "nonlinear", "classify_motion": "nonlinear",
+    "monodromy_matrix": "floquet", "stability_chart": "floquet",
 }
 
 
