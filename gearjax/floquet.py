@@ -308,6 +308,8 @@ def stability_chart(
                          f"{[type(e).__name__ for e in model.elements]} (not linear in the state).")
     if model.n_meshes == 0:
         raise ValueError("`stability_chart` needs a model with meshes.")
+    if isinstance(chunk_size, bool) or int(chunk_size) != chunk_size or chunk_size < 1:
+        raise ValueError(f"`chunk_size` must be a positive integer; got {chunk_size!r}.")
     f = np.asarray(mesh_frequencies, dtype=float).ravel()
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise ValueError("`mesh_frequencies` must be a non-empty array of finite frequencies > 0 [Hz].")
@@ -342,13 +344,16 @@ def stability_chart(
     done = 0
     for sp in sorted(set(sps.tolist())):
         idx = np.flatnonzero(sps == sp)
-        for start in range(0, idx.size, int(chunk_size)):
-            part = idx[start:start + int(chunk_size)]
-            rs = np.zeros(int(chunk_size))
+        width = min(int(chunk_size), idx.size)  # one compiled shape per step count
+        for start in range(0, idx.size, width):
+            part = idx[start:start + width]
+            rs = np.full(width, ratios[part[-1]])  # the last chunk is padded with its last value
             rs[: part.size] = ratios[part]
-            rs[part.size:] = ratios[part[-1]]  # pad to one compiled shape
             phis = np.asarray(lanes(jnp.asarray(rs), int(sp)))[: part.size]
             for k, i in enumerate(part):
+                if not np.all(np.isfinite(phis[k])):
+                    radius[i] = sigma[i] = np.nan
+                    continue
                 mu = np.linalg.eigvals(phis[k])
                 nz = _zero_roots(_at_frequency(linear, float(ratios[i]))) if rotating else n_zero
                 a = np.abs(mu[~_neutral(mu, nz)])
