@@ -24,7 +24,9 @@ What is computed (preset ``ngw3-sugar-mill``, stage I, 3 planets, floating carri
   no parametric instability. The period n of the Poincaré samples says whether the motion
   itself settled to a periodic one (0: not period-n up to 16, e.g. after contact loss).
 - At the energy-method stiffness, the RMS of the fluctuating part of each mesh force and its
-  spectrum at 1200 rpm (`gearjax.analysis.spectrum`).
+  spectrum at 1200 rpm (`gearjax.analysis.spectrum`), and the load sharing with the carrier fixed
+  instead (on the reducer builder's assumed 1e10 N/m radial support; the paper's Fig. 5 compares
+  the two).
 
 Assumed (the paper gives none of these): a 20 µm tangential pin-hole error on planet 1 (as in
 ``examples/ngw3_load_sharing.py``), mesh damping ratio 0.05, a 100 µm half-backlash (exact dead
@@ -53,7 +55,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import gearjax  # noqa: E402
-from gearjax import analysis, config, floquet, nonlinear, solve, sweep  # noqa: E402
+from gearjax import analysis, config, floquet, multistage, nonlinear, solve, sweep  # noqa: E402
 
 PRESET = "ngw3-sugar-mill"
 STAGE = "I"
@@ -68,15 +70,20 @@ N_TRANSIENT, N_PERIODS, N_POINTS, SHOOTING = 100, 20, 24, 2
 N_ORDERS = 6  # mesh orders shown in the force spectra
 
 
-def build(cfg, speed_rpm: float, bearing: float):
+def build(cfg, speed_rpm: float, bearing: float, floating: bool = True):
+    """Stage I with the assumed error, damping and backlash; the carrier floating, or (`floating`
+    False) on the reducer builder's stiff radial support of a fixed carrier."""
     pins = np.zeros((3, 2))
     pins[0, 0] = PIN_ERROR
+    supports = {"sun": bearing, "ring": bearing, "planet": bearing}
+    if not floating:
+        supports["carrier"] = multistage.FIXED_CARRIER_STIFFNESS
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # fillet-foundation fit extrapolated (documented by the builder)
         return config.stage_model_from_config(
-            cfg, stage=STAGE, speed_rpm=speed_rpm, floating=("carrier",), pin_errors=pins,
+            cfg, stage=STAGE, speed_rpm=speed_rpm, floating=("carrier",) if floating else (), pin_errors=pins,
             damping_ratio=DAMPING_RATIO, backlash=HALF_BACKLASH, backlash_law="deadzone",
-            bearing_stiffness={"sun": bearing, "ring": bearing, "planet": bearing})
+            bearing_stiffness=supports)
 
 
 def harmonic_leaves(model, g_k):
@@ -142,6 +149,12 @@ def run_case(cfg, speed, bearing, g_k, tag):
         / np.asarray(model.meshes.k_mean)
     for kind in ("sun-planet", "ring-planet"):
         energy[f"G_k_{kind}"] = float(g_first[analysis.planet_meshes(model, kind=kind)[0]])
+    # the same run with a fixed (supported) carrier: the paper's Fig. 5 comparison
+    fixed, _ = build(cfg, speed, bearing, floating=False)
+    sim_fixed = solve.simulate(fixed, n_periods=64, n_transient=N_TRANSIENT, shooting=SHOOTING, saveat="dense",
+                               method="fixed", n_per_period=32, period=period)
+    fx = window_stats(fixed, sim_fixed.mesh_force)
+    energy["fixed_carrier_lsc_mean"], energy["fixed_carrier_lsc_max"] = fx["lsc_mean"], fx["lsc_max"]
     # amplitudes at the mesh orders 1..6 (64 whole periods sampled: every order falls on a bin)
     freqs, amp = analysis.spectrum(np.asarray(sim.mesh_force), ts=np.asarray(sim.ts), remove_mean=True)
     bins = [int(np.argmin(np.abs(np.asarray(freqs) - r / period))) for r in range(1, N_ORDERS + 1)]
@@ -221,12 +234,13 @@ def main(argv=None):
                   + f"{row['G_k']:>6.2f}{row['lsc_mean']:>10.4f}{row['lsc_max']:>9.4f}"
                   f"{row['floquet_max_growth_rate_per_s']:>11.3g}{row['min_force_N']:>11.0f}{row['period_n']:>7d}"
                   f"{row['status']:>7d}")
-    print(f"\n{'energy-method k(t)':<28}{'f_mesh [Hz]':>12}{'LSC mean':>10}{'sun RMS [N]':>13}{'ring RMS [N]':>14}"
-          f"{'ring/sun':>10}")
+    print(f"\n{'energy-method k(t)':<28}{'f_mesh [Hz]':>12}{'LSC mean':>10}{'fixed c.':>10}{'sun RMS [N]':>13}"
+          f"{'ring RMS [N]':>14}{'ring/sun':>10}")
     for r in results:
         e = r["energy_method"]
         print(f"{r['speed_rpm']:.0f} rpm, {r['bearing_N_per_m']:.0e} N/m".ljust(28)
-              + f"{r['mesh_frequency_Hz']:>12.1f}{e['lsc_mean']:>10.4f}{e['sun_rms_N']:>13.1f}{e['ring_rms_N']:>14.1f}"
+              + f"{r['mesh_frequency_Hz']:>12.1f}{e['lsc_mean']:>10.4f}{e['fixed_carrier_lsc_mean']:>10.4f}"
+              f"{e['sun_rms_N']:>13.1f}{e['ring_rms_N']:>14.1f}"
               f"{e['ring_rms_N'] / max(e['sun_rms_N'], 1e-300):>10.3f}")
     args.out.mkdir(parents=True, exist_ok=True)
     fig = figure(results, args.out / "ngw3_stiffness_fluctuation.png")
@@ -235,7 +249,8 @@ def main(argv=None):
         "inputs": {"preset": PRESET, "stage": STAGE, "config": cfg, "floating": ["carrier"],
                    "assumptions": {"pin_error_m": PIN_ERROR, "pin_error_planet": 1, "mesh_damping_ratio": DAMPING_RATIO,
                                    "half_backlash_m": HALF_BACKLASH, "backlash_law": "deadzone",
-                                   "bearing_stiffness_N_per_m": list(BEARINGS.values())},
+                                   "bearing_stiffness_N_per_m": list(BEARINGS.values()),
+                                   "fixed_carrier_radial_stiffness_N_per_m": multistage.FIXED_CARRIER_STIFFNESS},
                    "speeds_rpm": list(speeds), "G_k": np.asarray(g_k).tolist(),
                    "n_transient": N_TRANSIENT, "shooting": SHOOTING, "n_periods": N_PERIODS,
                    "samples_per_period": N_POINTS,
