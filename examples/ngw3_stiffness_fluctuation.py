@@ -35,7 +35,7 @@ and planets: the geometry builder's default 1e8 N/m and a stiffer 1e9 N/m. Input
 and 1200 rpm span the paper's range. Nothing is tuned to the paper's figure.
 
 Run: ``python examples/ngw3_stiffness_fluctuation.py --out out/ngw3_stiffness_fluctuation``
-(about 4.5 min on 2 CPU cores; ``--quick`` runs 1200 rpm only with 7 values of G_k).
+(about 6 min on 2 CPU cores; ``--quick`` runs 1200 rpm only with 7 values of G_k).
 """
 
 from __future__ import annotations
