@@ -127,7 +127,7 @@ def run_case(cfg, speed, bearing, g_k, tag):
     period = float(solve.mesh_period(model))
     res = sweep.sweep(model, lambda m: (m.meshes.k_cos, m.meshes.k_sin), harmonic_leaves(model, g_k),
                       n_periods=N_PERIODS, n_transient=N_TRANSIENT, shooting=SHOOTING, saveat="dense",
-                      n_per_period=N_POINTS, period=period, progress=False)
+                      n_per_period=N_POINTS, period=period, progress=True)
     rows = []
     A, B = harmonic_leaves(model, g_k)
     linear = eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
