@@ -109,7 +109,17 @@ def test_modes_floquet(capsys):
     assert fq["stable"] and fq["max_growth_rate_per_s"] < 0 and fq["spectral_radius"] < 1
     assert fq["rigid_body_modes"] == 1 and fq["steps_per_period"] >= 128
     assert fq["period_s"] == pytest.approx(60.0 / 1200.0 / (25 * (1 - 1 / (1 + 113 / 25))), rel=1e-9)
+    # the chart over speeds: at the file's 1200 rpm it equals the single analysis
+    rc, out, err = _run(capsys, ["modes", "--preset", "ngw3-sugar-mill", "--stage", "I", "--floquet-speeds",
+                                 "1000:1200:2", "--json"])
+    assert rc == 0, err
+    ch = json.loads(out)["floquet_chart"]
+    assert ch["speeds_rpm"] == [1000.0, 1200.0] and ch["stable"] == [True, True] and ch["unstable_intervals"] == []
+    assert ch["mesh_frequency_Hz"][1] == pytest.approx(1.0 / fq["period_s"], rel=1e-12)
+    assert ch["max_growth_rate_per_s"][1] == pytest.approx(fq["max_growth_rate_per_s"], rel=1e-6)
     for argv, words in ((["modes", "--preset", "lin-parker-1999", "--floquet"], "needs a mesh frequency"),
-                        (["modes", "--preset", "ngw3-sugar-mill", "--floquet"], "--stage")):
+                        (["modes", "--preset", "ngw3-sugar-mill", "--floquet"], "--stage"),
+                        (["modes", "--preset", "ngw3-sugar-mill", "--stage", "I", "--floquet-speeds", "0:10"],
+                         "FROM:TO:N")):
         rc, out, err = _run(capsys, argv)
         assert rc == 2 and words in err, (argv, err)

@@ -392,6 +392,43 @@ def floquet_report(model) -> dict:
     }
 
 
+def floquet_chart_report(model, info, text: str, *, quiet: bool) -> dict:
+    """``--floquet-speeds FROM:TO:N``: :func:`gearjax.floquet.stability_chart` over input speeds [rpm]
+    (mesh frequency ∝ speed), with the unstable speed intervals."""
+    from .. import floquet
+    from .sweep import parse_range
+
+    rpm = parse_range(text, "--floquet-speeds")
+    if rpm[0] <= 0:
+        raise UserError(f"--floquet-speeds: speeds must be > 0 rpm, got FROM = {rpm[0]:g}")
+    floquet_report(model)  # the same preconditions (a mesh frequency)
+    rpm0 = abs(float(info.speeds[info.roles["input"]])) * 60.0 / (2.0 * math.pi)
+    f0 = float(np.min(np.asarray(model.meshes.frequency)))
+    with Progress("floquet", total=rpm.size, quiet=quiet) as prog:
+        state = {"done": 0}
+
+        def progress(done, note):
+            prog.update(done - state["done"], note=note)
+            state["done"] = done
+
+        chart = floquet.stability_chart(model, f0 * rpm / rpm0, progress=progress)
+    unstable = ~np.asarray(chart.stable)
+    intervals, start = [], None
+    for i, u in enumerate(unstable):
+        if u and start is None:
+            start = i
+        if start is not None and (not u or i == unstable.size - 1):
+            end = i if u else i - 1
+            seg = np.asarray(chart.max_growth_rate)[start:end + 1]
+            intervals.append({"from_rpm": float(rpm[start]), "to_rpm": float(rpm[end]),
+                              "max_growth_rate_per_s": float(np.max(seg))})
+            start = None
+    return {"speeds_rpm": rpm.tolist(), "mesh_frequency_Hz": np.asarray(chart.mesh_frequency).tolist(),
+            "max_growth_rate_per_s": np.asarray(chart.max_growth_rate).tolist(),
+            "stable": np.asarray(chart.stable).tolist(), "unstable_intervals": intervals,
+            "contacts": "closed (backlash law 'none')"}
+
+
 def cmd_modes(args) -> int:
 
     _check_common(args)
@@ -402,7 +439,8 @@ def cmd_modes(args) -> int:
 
     if is_oscillator(source[0]):
         raise not_for_oscillator("modes")
-    if getattr(args, "floquet", False) and getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
+    if ((getattr(args, "floquet", False) or getattr(args, "floquet_speeds", None))
+            and getattr(args, "stage", None) is None and trains_kind(source[0]) is not None):
         raise UserError("`--floquet` analyses one stage (a whole train's meshes run at different frequencies, "
                         "with no common period in general): add `--stage NAME`")
     if getattr(args, "stage", None) is None and trains_kind(source[0]) is not None:
@@ -440,6 +478,8 @@ def cmd_modes(args) -> int:
         prog.update(note="modes done")
         if getattr(args, "floquet", False):
             rep["floquet"] = floquet_report(model)
+    if getattr(args, "floquet_speeds", None):
+        rep["floquet_chart"] = floquet_chart_report(model, info, args.floquet_speeds, quiet=args.quiet or args.json)
     rep["source"] = src
     if "floquet" in rep and not rep["floquet"]["stable"]:
         cause = ("from the mesh-stiffness variation" if rep["stable"] else
@@ -450,6 +490,13 @@ def cmd_modes(args) -> int:
     if not rep["stable"]:  # one line on stderr (gearjax.cli prints warnings), also in --json
         warnings.warn(f"{rep['instability']} (carrier speed {rep['carrier_speed_rad_s']:.6g} rad/s)", stacklevel=1)
     _modes_files(out, args, rep, f"Natural frequencies by mode type, N = {info.n_planets} planets (Lin & Parker 1999)")
+    if out is not None and args.plot and "floquet_chart" in rep:
+        from .. import plot
+
+        ch = rep["floquet_chart"]
+        plot.curves_figure({"largest growth rate": (ch["speeds_rpm"], ch["max_growth_rate_per_s"])},
+                           out / "floquet_chart.png", xlabel="input speed [rpm]", ylabel="growth rate [1/s]",
+                           title="Parametric stability (Floquet, contacts closed): > 0 unstable")
     if args.json:
         _print_json(rep)
         return 0
@@ -470,6 +517,12 @@ def cmd_modes(args) -> int:
         print(f"parametric stability (Floquet, one mesh period {fq['period_s'] * 1e3:.6g} ms, contacts closed): "
               f"{verdict}, largest |multiplier| {fq['spectral_radius']:.6f}, growth rate "
               f"{fq['max_growth_rate_per_s']:.4g} 1/s")
+    if "floquet_chart" in rep:
+        ch = rep["floquet_chart"]
+        spans = ", ".join(f"{iv['from_rpm']:.6g}–{iv['to_rpm']:.6g} rpm (up to {iv['max_growth_rate_per_s']:.4g} 1/s)"
+                          for iv in ch["unstable_intervals"]) or "none"
+        print(f"parametrically unstable input speeds among {len(ch['speeds_rpm'])} from {ch['speeds_rpm'][0]:.6g} "
+              f"to {ch['speeds_rpm'][-1]:.6g} rpm: {spans}")
     return 0
 
 
@@ -701,6 +754,7 @@ MODES_EPILOG = """examples:
   gearjax modes --preset ngw3-sugar-mill --stage II --json  one stage of a multi-stage system
   gearjax modes --preset micro3 --out m3 --plot              the whole train; m3/modes.json, m3/modes.png
   gearjax modes --preset ngw3-sugar-mill --stage I --floquet  and the parametric stability at that speed
+  gearjax modes --preset ngw3-sugar-mill --stage I --floquet-speeds 500:3000:60   unstable speed ranges
 """
 
 SIMULATE_EPILOG = f"""examples:
@@ -734,6 +788,9 @@ def add_subcommands(sub) -> None:
     p.add_argument("--floquet", action="store_true",
                    help="also the parametric stability at the operating speed: Floquet multipliers of one mesh "
                         "period with the time-varying mesh stiffness, contacts closed (one stage)")
+    p.add_argument("--floquet-speeds", metavar="FROM:TO:N",
+                   help="and a stability chart over N input speeds [rpm]: the unstable speed ranges (one stage; "
+                        "with --out and --plot also floquet_chart.png)")
     add_output_args(p)
     p.set_defaults(func=cmd_modes)
 
