@@ -101,7 +101,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Mapping
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -358,9 +360,7 @@ def standard_contact_ratios(p: TwoSpeedParams) -> dict[str, float]:
     no profile shift) of the tooth numbers, module and pressure angle of `p`, at standard centre
     distances (:attr:`gearjax.geometry.GearPair.contact_ratio`): a plausibility check of the
     file's ε, which the rectangular-wave stiffness uses as given."""
-    def gear(z, internal=False):
-        return _standard_gear(p, z, internal)
-
+    gear = partial(_standard_gear, p)
     return {"contact_ratio_sun_p1": float(GearPair(gear(p.z_sun), gear(p.z_planet1)).contact_ratio),
             "contact_ratio_p1_p2": float(GearPair(gear(p.z_planet1), gear(p.z_planet2)).contact_ratio),
             "contact_ratio_p2_ring": float(GearPair(gear(p.z_planet2), gear(p.z_ring, True)).contact_ratio)}
@@ -373,8 +373,6 @@ def _standard_gear(p: TwoSpeedParams, z: int, internal: bool = False) -> Gear:
 
 
 def _warn_contact_ratios(p: TwoSpeedParams) -> None:
-    import warnings
-
     given = {"contact_ratio_sun_p1": p.eps_sun_p1, "contact_ratio_p1_p2": p.eps_p1_p2,
              "contact_ratio_p2_ring": p.eps_ring_p2}
     if not all(is_concrete(v) for v in (*given.values(), p.module, p.pressure_angle)):
@@ -486,9 +484,7 @@ def double_planet_mesh_phases(p: TwoSpeedParams, psi, delta, *, sigma: int = 1):
     c1 = jnp.stack([R1 * jnp.cos(psi), R1 * jnp.sin(psi)])
     c2 = jnp.stack([R2 * jnp.cos(psi + delta), R2 * jnp.sin(psi + delta)])
     beta12 = jnp.arctan2(c2[1] - c1[1], c2[0] - c1[0])  # direction C1 → C2
-    def gear(z, internal=False):
-        return _standard_gear(p, z, internal)
-
+    gear = partial(_standard_gear, p)
     pp_s = _pitch_phase(gear(p.z_sun), gear(p.z_planet1))
     pp_12 = _pitch_phase(gear(p.z_planet1), gear(p.z_planet2))
     pp_r = _pitch_phase(gear(p.z_planet2), gear(p.z_ring, True))

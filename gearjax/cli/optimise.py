@@ -112,7 +112,7 @@ def cmd_optimise(args) -> int:
             from optim.newton import random_fractions
 
             starts = [[v.start_ for v in problem.variables]]
-            starts += [[float(v.from_fraction(u)) for v, u in zip(problem.variables, row)]
+            starts += [[float(x) for x in problem.from_fractions(row)]
                        for row in random_fractions(problem.n, args.starts, args.seed)]
             with Progress("optimise", total=args.steps + 1, quiet=args.quiet or args.json) as prog:
                 runs = multistart(problem, starts, steps=args.steps, learning_rate=args.learning_rate,
