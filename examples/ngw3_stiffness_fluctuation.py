@@ -41,7 +41,6 @@ Run: ``python examples/ngw3_stiffness_fluctuation.py --out out/ngw3_stiffness_fl
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 import warnings
@@ -130,7 +129,7 @@ def run_case(cfg, speed, bearing, g_k, tag):
                       n_per_period=N_POINTS, period=period, progress=True)
     rows = []
     A, B = harmonic_leaves(model, g_k)
-    linear = eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
+    linear = floquet.contacts_closed(model)
     for i, g in enumerate(g_k):
         st = window_stats(model, res.mesh_force[i])
         # parametric stability of the linear time-varying system (teeth in contact: no dead zone)

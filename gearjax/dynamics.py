@@ -182,13 +182,22 @@ def max_rate(model: GearTrainModel) -> float:
     that limits an explicit fixed step (the step is set by the stiffest mode). The backlash laws
     have slope ≤ 1, so they do not raise it. Needs concrete (non-traced) model values.
     """
+    return float(np.max(np.abs(np.linalg.eigvals(state_matrix(model, stiffness="peak")))))
+
+
+def state_matrix(model: GearTrainModel, *, stiffness: str = "mean") -> np.ndarray:
+    """The first-order matrix [[0, I], [−M⁻¹K, −M⁻¹C]] (2n, 2n) of the linearised model (numpy):
+    K = K_s − K_Ω + Σ_families tangent stiffness at mean (`stiffness="mean"`) or peak (`"peak"`)
+    mesh stiffness, C = C_s + G + Σ_families tangent damping at rest. Needs concrete values."""
+    if stiffness not in ("mean", "peak"):
+        raise ValueError(f"`stiffness` must be 'mean' or 'peak', got {stiffness!r}.")
+    fam_k = model.peak_family_stiffness_matrix() if stiffness == "peak" else model.mean_mesh_stiffness_matrix()
     m = np.asarray(model.mass)
-    kmat = np.asarray(model.stiffness - model.centripetal + model.peak_family_stiffness_matrix())
+    kmat = np.asarray(model.stiffness - model.centripetal + fam_k)
     cmat = np.asarray(model.damping + model.gyroscopic + model.family_damping_matrix())
     n = m.shape[0]
     minv = np.linalg.inv(m)
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ kmat, -minv @ cmat]])
-    return float(np.max(np.abs(np.linalg.eigvals(a))))
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ kmat, -minv @ cmat]])
 
 
 def _pinv_psd(kmat: Array, rel_tol: float = 1e-10) -> Array:

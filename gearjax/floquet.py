@@ -50,11 +50,11 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from ._arrays import is_concrete
-from .dynamics import make_system, to_scaled_state
+from .dynamics import make_system, state_matrix, to_scaled_state
 from .model import GearTrainModel
 from .nonlinear import _run
 
-__all__ = ["FloquetResult", "StabilityChart", "monodromy_matrix", "floquet", "stability_chart"]
+__all__ = ["FloquetResult", "StabilityChart", "contacts_closed", "monodromy_matrix", "floquet", "stability_chart"]
 
 #: default ρh of the monodromy's RK4 steps (tighter than the simulation default 0.5: RK4 damps a
 #: mode of frequency ω numerically by a damping ratio ≈ (ωh)⁵/144, ≤ 7e-8 at ρh = 0.1)
@@ -105,6 +105,15 @@ class FloquetResult(eqx.Module):
         """True when no elastic multiplier lies outside the unit circle by more than
         :data:`NEUTRAL_TOLERANCE` (a neutral multiplier of an undamped mode counts as stable)."""
         return self.spectral_radius <= 1.0 + NEUTRAL_TOLERANCE
+
+
+def contacts_closed(model: GearTrainModel) -> GearTrainModel:
+    """`model` with the backlash law "none": teeth always in contact, the mesh law linear, which is
+    the system whose parametric stability :func:`stability_chart` and ``gearjax modes --floquet``
+    report."""
+    import dataclasses
+
+    return eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
 
 
 def _is_linear(model: GearTrainModel) -> bool:
@@ -169,12 +178,7 @@ def _zero_roots(model: GearTrainModel) -> int:
     two for a free, undamped rigid-body mode (a Jordan block), one for a rigid mode with a damper to
     ground (its other root −c/m is an ordinary decaying one), none for a divergent mode (K − K_Ω
     not positive: a real pair ±√·, which is unstable, not neutral). Each gives one multiplier 1."""
-    m = np.asarray(model.mass)
-    k = np.asarray(model.stiffness - model.centripetal + model.mean_mesh_stiffness_matrix())
-    c = np.asarray(model.damping + model.gyroscopic + model.family_damping_matrix())
-    n = m.shape[0]
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
-    lam = np.abs(np.linalg.eigvals(a))
+    lam = np.abs(np.linalg.eigvals(state_matrix(model)))
     return int(np.sum(lam <= 1e-6 * max(float(np.max(lam)), 1e-300)))
 
 
@@ -296,8 +300,6 @@ def stability_chart(
     Raises ValueError for a model with further force families (clutches, tooth friction: not linear),
     without meshes, or for non-positive or non-finite frequencies.
     """
-    import dataclasses
-
     from .dynamics import max_rate
     from .sweep import grid_step_count
 
@@ -316,7 +318,7 @@ def stability_chart(
     f0 = float(np.min(np.asarray(model.meshes.frequency)))
     if not f0 > 0:
         raise ValueError("the model's mesh frequencies must be > 0 (give the stage a speed and tooth numbers).")
-    linear = eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
+    linear = contacts_closed(model)
     ratios = f / f0
     rotating = bool(np.any(np.asarray(model.gyroscopic) != 0) or np.any(np.asarray(model.centripetal) != 0))
     rho_fixed = None if rotating else max_rate(linear)  # without rotating-frame terms ρ does not change

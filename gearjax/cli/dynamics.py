@@ -366,22 +366,21 @@ def _check_pin_errors(model, info, pins, st_res, st_ls) -> None:
 
 
 # --------------------------------------------------------------------------------------- modes
-def floquet_report(model) -> dict:
-    """Parametric stability at the operating speed (:func:`gearjax.floquet.floquet`) of the model with
-    its contacts closed (backlash law "none"): the time-varying mesh stiffness over one mesh period."""
-    import dataclasses
-
-    import equinox as eqx
-
-    from .. import floquet
-    from ..solve import mesh_period
-
+def _need_mesh_frequency(model) -> None:
     if model.n_meshes == 0 or not bool(np.all(np.asarray(model.meshes.frequency) > 0)):
         raise UserError("`--floquet` needs a mesh frequency: this model has none (a lumped stage without tooth "
                         "numbers, or no input speed); its coefficients are constant, so the modes already "
                         "decide its stability")
-    linear = eqx.tree_at(lambda m: m.meshes, model, dataclasses.replace(model.meshes, backlash_law="none"))
-    res = floquet.floquet(linear, period=float(mesh_period(model)))
+
+
+def floquet_report(model) -> dict:
+    """Parametric stability at the operating speed (:func:`gearjax.floquet.floquet`) of the model with
+    its contacts closed (backlash law "none"): the time-varying mesh stiffness over one mesh period."""
+    from .. import floquet
+    from ..solve import mesh_period
+
+    _need_mesh_frequency(model)
+    res = floquet.floquet(floquet.contacts_closed(model), period=float(mesh_period(model)))
     elastic = ~np.asarray(res.neutral)
     mu = np.asarray(res.multipliers)[elastic]
     return {
@@ -401,7 +400,7 @@ def floquet_chart_report(model, info, text: str, *, quiet: bool) -> dict:
     rpm = parse_range(text, "--floquet-speeds")
     if rpm[0] <= 0:
         raise UserError(f"--floquet-speeds: speeds must be > 0 rpm, got FROM = {rpm[0]:g}")
-    floquet_report(model)  # the same preconditions (a mesh frequency)
+    _need_mesh_frequency(model)
     rpm0 = abs(float(info.speeds[info.roles["input"]])) * 60.0 / (2.0 * math.pi)
     f0 = float(np.min(np.asarray(model.meshes.frequency)))
     with Progress("floquet", total=rpm.size, quiet=quiet) as prog:
