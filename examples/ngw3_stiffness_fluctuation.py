@@ -124,11 +124,11 @@ def run_case(cfg, speed, bearing, g_k, tag):
     t0 = time.time()
     model, info = build(cfg, speed, bearing)
     period = float(solve.mesh_period(model))
-    res = sweep.sweep(model, lambda m: (m.meshes.k_cos, m.meshes.k_sin), harmonic_leaves(model, g_k),
+    A, B = harmonic_leaves(model, g_k)
+    res = sweep.sweep(model, lambda m: (m.meshes.k_cos, m.meshes.k_sin), (A, B),
                       n_periods=N_PERIODS, n_transient=N_TRANSIENT, shooting=SHOOTING, saveat="dense",
                       n_per_period=N_POINTS, period=period, progress=True)
     rows = []
-    A, B = harmonic_leaves(model, g_k)
     linear = floquet.contacts_closed(model)
     for i, g in enumerate(g_k):
         st = window_stats(model, res.mesh_force[i])

@@ -158,17 +158,38 @@ def monodromy_matrix(model: GearTrainModel, y0: ArrayLike, *, period: ArrayLike,
     return _monodromy(system, ys, h, sp)
 
 
-@eqx.filter_jit
-def _monodromy(system, ys, h, sp: int):
+def _period_jacobian(system, ys, h, sp: int):
     return jax.jacfwd(lambda y: _run(system, y, 0, sp, h))(ys)
+
+
+_monodromy = eqx.filter_jit(_period_jacobian)
+
+
+@eqx.filter_jit
+def _chart_lanes(linear, scales, f0, rs, sp: int):
+    """Φ of `linear` run at each speed ratio in `rs` (lanes under vmap), from rest, one compiled
+    program per (model structure, chunk width, step count) across calls."""
+    y0 = jnp.zeros(2 * linear.n_dofs)
+
+    def one(r):
+        system = make_system(_at_frequency(linear, r), scales=scales)
+        return _period_jacobian(system, y0, scales.omega_ref / (f0 * r) / sp, sp)
+
+    return jax.vmap(one)(rs)
+
+
+def _elastic_radius(mu: np.ndarray, n_zero: int) -> float:
+    """max |μ| over the multipliers that are not rigid-body motion (:func:`_neutral`)."""
+    a = np.abs(mu[~_neutral(mu, n_zero)])
+    return float(np.max(a)) if a.size else 0.0
 
 
 def _rigid_modes(model: GearTrainModel) -> int:
     """Rigid-body modes: zero eigenvalues of K φ = ω² M φ at the mean stiffness, K − K_Ω unclipped
     (a negative eigenvalue is a divergent mode, not a rigid one)."""
-    m = np.asarray(model.mass)
-    k = np.asarray(model.stiffness - model.centripetal + model.mean_mesh_stiffness_matrix())
-    lam = np.linalg.eigvals(np.linalg.solve(m, k))
+    from .dynamics import effective_stiffness
+
+    lam = np.linalg.eigvals(np.linalg.solve(np.asarray(model.mass), np.asarray(effective_stiffness(model))))
     return int(np.sum(np.abs(lam) <= 1e-9 * max(float(np.max(np.abs(lam))), 1e-300)))
 
 
@@ -263,14 +284,18 @@ class StabilityChart(eqx.Module):
     mesh_frequency: np.ndarray
     max_growth_rate: np.ndarray
     spectral_radius: np.ndarray
-    stable: np.ndarray
     steps_per_period: np.ndarray
     n_rigid: int = eqx.field(static=True)
+
+    @property
+    def stable(self) -> np.ndarray:
+        return np.asarray(self.spectral_radius) <= 1.0 + NEUTRAL_TOLERANCE
 
 
 def _at_frequency(model: GearTrainModel, ratio):
     """`model` run `ratio` times as fast: mesh and transmission-error frequencies × ratio, the
-    rotating-frame matrices (stored as G·Ω_c and K_Ω·Ω_c²) × ratio and × ratio²."""
+    rotating-frame matrices (stored as G·Ω_c and K_Ω·Ω_c², Lin & Parker 1999 eq 1, Cooley & Parker
+    2012) × ratio and × ratio²."""
     mf = model.meshes
     return eqx.tree_at(lambda m: (m.meshes.frequency, m.meshes.te_freq, m.gyroscopic, m.centripetal), model,
                        (mf.frequency * ratio, mf.te_freq * ratio, model.gyroscopic * ratio,
@@ -295,12 +320,13 @@ def stability_chart(
     transmission errors, being additive, do not enter: this is the stability of the linear
     time-varying system. Lanes with equal step counts (rounded up to `step_grid` points per
     doubling, see :func:`gearjax.sweep.grid_step_count`) run together under ``jax.vmap`` in chunks
-    of `chunk_size`; `progress`: a callable ``progress(n_done, note)`` or None.
+    of `chunk_size`; `progress`: a callable ``progress(n_lanes, note)`` called after each chunk with
+    the lanes it finished (as :func:`gearjax.sweep.sweep`), or None.
 
     Raises ValueError for a model with further force families (clutches, tooth friction: not linear),
     without meshes, or for non-positive or non-finite frequencies.
     """
-    from .dynamics import max_rate
+    from .solve import fixed_step_count
     from .sweep import grid_step_count
 
     if not is_concrete(model):
@@ -320,30 +346,13 @@ def stability_chart(
         raise ValueError("the model's mesh frequencies must be > 0 (give the stage a speed and tooth numbers).")
     linear = contacts_closed(model)
     ratios = f / f0
-    rotating = bool(np.any(np.asarray(model.gyroscopic) != 0) or np.any(np.asarray(model.centripetal) != 0))
-    rho_fixed = None if rotating else max_rate(linear)  # without rotating-frame terms ρ does not change
-    sps = np.array([grid_step_count(max(MIN_STEPS, int(math.ceil(
-        (max_rate(_at_frequency(linear, float(r))) if rotating else rho_fixed) / fi / stability))), step_grid)
-        for r, fi in zip(ratios, f)], dtype=int)
-    system0 = make_system(linear)
-    n = linear.n_dofs
-    y0 = jnp.zeros(2 * n)
-
-    @eqx.filter_jit
-    def lanes(rs, sp: int):
-        def one(r):
-            m = _at_frequency(linear, r)
-            system = make_system(m, scales=system0.scales)
-            h = system.scales.omega_ref / (f0 * r) / sp
-            return jax.jacfwd(lambda y: _run(system, y, 0, sp, h))(y0)
-
-        return jax.vmap(one)(rs)
-
-    n_rigid = _rigid_modes(linear)
-    n_zero = _zero_roots(linear)  # the rotating-frame terms scale with speed: recounted per lane if present
+    lane_models = [_at_frequency(linear, float(r)) for r in ratios]  # a few ms each: for ρ and the zero roots
+    sps = np.array([grid_step_count(fixed_step_count(m, 1.0 / fi, stability=stability, min_steps=MIN_STEPS),
+                                    step_grid) for m, fi in zip(lane_models, f)], dtype=int)
+    n_zero = [_zero_roots(m) for m in lane_models]
+    scales = make_system(linear).scales
     sigma = np.empty(f.size)
     radius = np.empty(f.size)
-    done = 0
     for sp in sorted(set(sps.tolist())):
         idx = np.flatnonzero(sps == sp)
         width = min(int(chunk_size), idx.size)  # one compiled shape per step count
@@ -351,24 +360,19 @@ def stability_chart(
             part = idx[start:start + width]
             rs = np.full(width, ratios[part[-1]])  # the last chunk is padded with its last value
             rs[: part.size] = ratios[part]
-            phis = np.asarray(lanes(jnp.asarray(rs), int(sp)))[: part.size]
+            phis = np.asarray(_chart_lanes(linear, scales, jnp.asarray(f0), jnp.asarray(rs), int(sp)))[: part.size]
             for k, i in enumerate(part):
                 if not np.all(np.isfinite(phis[k])):
                     radius[i] = sigma[i] = np.nan
                     continue
-                mu = np.linalg.eigvals(phis[k])
-                nz = _zero_roots(_at_frequency(linear, float(ratios[i]))) if rotating else n_zero
-                a = np.abs(mu[~_neutral(mu, nz)])
-                radius[i] = float(np.max(a)) if a.size else 0.0
+                radius[i] = _elastic_radius(np.linalg.eigvals(phis[k]), n_zero[i])
                 with np.errstate(divide="ignore"):
-                    sigma[i] = float(np.log(radius[i]) * f[i]) if a.size else -np.inf
-            done += part.size
+                    sigma[i] = float(np.log(radius[i]) * f[i])
             if progress is not None:
-                progress(done, f"{sp} steps per period")
+                progress(part.size, f"{sp} steps per period")
     if not np.all(np.isfinite(radius)):
         bad = f[~np.isfinite(radius)]
         raise ValueError(f"non-finite monodromy at mesh frequencies {bad[:5].tolist()} Hz: raise the step count "
                          "(`stability` smaller) or check the model for NaN.")
     return StabilityChart(mesh_frequency=f, max_growth_rate=sigma, spectral_radius=radius,
-                          stable=radius <= 1.0 + NEUTRAL_TOLERANCE,
-                          steps_per_period=sps, n_rigid=n_rigid)
+                          steps_per_period=sps, n_rigid=_rigid_modes(linear))

@@ -210,6 +210,11 @@ def test_stability_chart_matches_floquet_and_finds_the_mathieu_tongue():
         assert sigma == pytest.approx(single.max_growth_rate, abs=1e-9 * w)
     with pytest.raises(ValueError, match="finite frequencies"):
         stability_chart(model, [f0, -1.0])
+    with pytest.raises(ValueError, match="stability"):
+        stability_chart(model, [f0], stability=-1.0)
+    seen = []
+    stability_chart(model, f0 * ratios, chunk_size=4, progress=lambda n, note: seen.append(n))
+    assert sum(seen) == ratios.size  # lanes per finished chunk, as gearjax.sweep reports them
 
 
 def _two_masses(mu, ratio, ground_damper=0.0, w=1000.0):

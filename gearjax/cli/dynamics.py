@@ -377,10 +377,9 @@ def floquet_report(model) -> dict:
     """Parametric stability at the operating speed (:func:`gearjax.floquet.floquet`) of the model with
     its contacts closed (backlash law "none"): the time-varying mesh stiffness over one mesh period."""
     from .. import floquet
-    from ..solve import mesh_period
 
     _need_mesh_frequency(model)
-    res = floquet.floquet(floquet.contacts_closed(model), period=float(mesh_period(model)))
+    res = floquet.floquet(floquet.contacts_closed(model))
     elastic = ~np.asarray(res.neutral)
     mu = np.asarray(res.multipliers)[elastic]
     return {
@@ -404,13 +403,7 @@ def floquet_chart_report(model, info, text: str, *, quiet: bool) -> dict:
     rpm0 = abs(float(info.speeds[info.roles["input"]])) * 60.0 / (2.0 * math.pi)
     f0 = float(np.min(np.asarray(model.meshes.frequency)))
     with Progress("floquet", total=rpm.size, quiet=quiet) as prog:
-        state = {"done": 0}
-
-        def progress(done, note):
-            prog.update(done - state["done"], note=note)
-            state["done"] = done
-
-        chart = floquet.stability_chart(model, f0 * rpm / rpm0, progress=progress)
+        chart = floquet.stability_chart(model, f0 * rpm / rpm0, progress=prog.update)
     unstable = ~np.asarray(chart.stable)
     intervals, start = [], None
     for i, u in enumerate(unstable):
