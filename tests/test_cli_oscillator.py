@@ -101,6 +101,7 @@ def test_bifurcation_labels_the_motion(capsys, tmp_path):
     (["simulate", "--preset", "kahraman-singh-1990", "--stage", "I"], ["--stage", "kahraman-singh"]),
     (["modes", "--preset", "kahraman-singh-1990"], ["gearjax modes", "natural frequency is 1"]),
     (["stiffness", "--preset", "kahraman-singh-1990"], ["gearjax stiffness", "oscillator"]),
+    (["bifurcation", "--preset", "kahraman-singh-1990", "--atol", "0"], ["--atol", "> 0"]),
 ])
 def test_flags_that_do_not_apply_are_one_line_errors(capsys, tmp_path, argv, words):
     rc, _, err = _run(capsys, [*argv, *([] if argv[0] in ("modes", "stiffness") else ["--out", str(tmp_path / "x")])])

@@ -310,20 +310,19 @@ def _sweep_plot(path, om, metrics, band, p) -> str:
 
 def bifurcation_oscillator(args, cfg, src) -> int:
     """``gearjax bifurcation`` on a Kahraman–Singh file: Poincaré points of x (the first sample of
-    each period) and the motion type per Ω, along the continuation (module docstring)."""
-    from ..nonlinear import classify_motion
+    each period) and the motion type per Ω (:func:`gearjax.cli.sweep.classify_points`, as for
+    stages), along the continuation (module docstring; `--rtol`, `--atol`, `--samples` are checked
+    by the caller)."""
+    from .sweep import classify_points
 
-    if args.samples < 1:
-        raise UserError(f"`--samples` must be ≥ 1, got {args.samples}")
     out, p, om, runs, inputs, wall = _continuations(args, cfg, n_per_period=args.samples, label="bifurcation")
     inputs["source"] = src
     arrays, summary = {"omega": om}, {"quantity": "omega", "unit": "ω/ω_n", "values": om.tolist(),
                                       "directions": list(runs), "wall_sweep_s": wall}
     for d, r in runs.items():
-        pts = np.asarray(r["sweep"].q[:, :, 0])[:, ::args.samples]
-        scale = max(float(np.max(np.abs(pts))), 1e-300)
-        atol = 1e-6 * scale if args.atol is None else float(args.atol)
-        kinds = [classify_motion(row[:, None], None, rtol=args.rtol, atol=atol).label for row in pts]
+        pts = np.asarray(r["sweep"].poincare("q", 0))
+        atol = 1e-6 * max(float(np.max(np.abs(pts))), 1e-300) if args.atol is None else float(args.atol)
+        kinds = [m["type"] for m in classify_points(pts, rtol=args.rtol, atol=atol)]
         arrays[f"{d}_poincare"] = pts
         arrays[f"{d}_status"] = r["status"]
         summary[d] = {"motion": kinds, "status": r["status"].tolist()}

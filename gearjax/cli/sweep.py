@@ -572,15 +572,15 @@ def _bif_plot(path: Path, values, points, motions, facts, output) -> str:
 
 
 def cmd_bifurcation(args) -> int:
+    if not (args.rtol > 0) or (args.atol is not None and not args.atol > 0):
+        raise UserError("`--rtol` and `--atol` must be > 0")
+    if args.samples < 1:
+        raise UserError(f"`--samples` must be ≥ 1, got {args.samples}")
     osc = _oscillator_source(args)
     if osc is not None:
         from .oscillator import bifurcation_oscillator
 
         return bifurcation_oscillator(args, *osc)
-    if not (args.rtol > 0) or (args.atol is not None and not args.atol > 0):
-        raise UserError("`--rtol` and `--atol` must be > 0")
-    if args.samples < 1:
-        raise UserError(f"`--samples` must be ≥ 1, got {args.samples}")
     out, model, _, values, _, res, facts = run_sweep(args, saveat="dense", n_per_period=args.samples,
                                                      check=lambda m: _output_signal(m, args.output))
     output, signal = _output_signal(model, args.output)
