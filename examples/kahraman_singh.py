@@ -25,6 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import gearjax  # noqa: E402
+from gearjax import plot  # noqa: E402
 from gearjax.kahraman_singh import (  # noqa: E402
     describing_function_backbone,
     exact_backbone,
@@ -84,12 +85,8 @@ def main(argv=None):
     ax[1].set_ylabel("amplitude A / b")
     ax[1].set_title("Backbone of the free dead-zone oscillator")
     ax[1].legend(fontsize=8)
-    for side in ("low", "high"):  # stable steady states of the averaged equations solid, unstable dashed
-        st = hb[f"stable_{side}"]
-        ax[2].plot(np.where(st, hb[f"omega_{side}"], np.nan), a_hb, "k-", lw=1,
-                   label="harmonic balance x ≈ m + a cos(Ωt − φ), stable" if side == "low" else None)
-        ax[2].plot(np.where(~st, hb[f"omega_{side}"], np.nan), a_hb, "k--", lw=0.8,
-                   label="harmonic balance, unstable" if side == "low" else None)
+    # stable steady states of the averaged equations solid, unstable dashed
+    plot.harmonic_balance_branches(ax[2], hb, a_hb, label="harmonic balance x ≈ m + a cos(Ωt − φ)")
     ax[2].plot(om, first["up"], "o", ms=3, label="integrated, up: first harmonic")
     ax[2].plot(om, first["down"], "s", ms=3, mfc="none", label="integrated, down")
     ax[2].set_xlim(om.min(), om.max())

@@ -226,9 +226,9 @@ def harmonic_balance(amplitudes, *, zeta: float, f_mean: float, f_alt: float, ba
     for name, val in (("zeta", zeta), ("f_mean", f_mean), ("f_alt", f_alt), ("backlash", backlash)):
         if not math.isfinite(float(val)):
             raise ValueError(f"`{name}` must be finite; got {val!r}.")
-    if zeta < 0 or f_alt < 0 or backlash <= 0:
-        raise ValueError(f"harmonic_balance needs `zeta` ≥ 0, `f_alt` ≥ 0 and `backlash` > 0; got "
-                         f"{zeta!r}, {f_alt!r}, {backlash!r}.")
+    if zeta < 0 or backlash <= 0:
+        raise ValueError(f"harmonic_balance needs `zeta` ≥ 0 and `backlash` > 0; got {zeta!r}, {backlash!r}.")
+    f_alt = abs(float(f_alt))  # the sign of F_a only shifts the phase φ of the steady state
     a = np.atleast_1d(np.asarray(amplitudes, dtype=float))
     if not np.all(np.isfinite(a) & (a > 0)):
         raise ValueError("`amplitudes` must be finite and > 0.")

@@ -1,4 +1,5 @@
-"""Matplotlib figures (Agg backend; every function writes a PNG and returns its path).
+"""Matplotlib figures (Agg backend; every *_figure function writes a PNG and returns its path;
+helpers such as :func:`harmonic_balance_branches` draw on a given axis).
 
 Conventions: labels carry units; titles say what is plotted in physics terms and cite the
 paper of the quantity by author and year; legends sit outside the axes so they never cover data;
@@ -150,3 +151,15 @@ def spectrum_figure(freqs, amplitude, mesh_frequency: float, path, *, ylabel: st
     ax.set_title(title or f"Spectrum (f_m = {mesh_frequency:.5g} Hz)", fontsize=9)
     ax.grid(alpha=0.3, which="both", axis="y")
     return _save(fig, path)
+
+
+def harmonic_balance_branches(ax, hb: dict, amplitudes, *, label: str = "harmonic balance") -> None:
+    """The response curve of :func:`gearjax.kahraman_singh.harmonic_balance` on `ax` (frequency
+    against amplitude): stable steady states solid, unstable ones dashed."""
+    a = np.asarray(amplitudes)
+    for side in ("low", "high"):
+        w = np.asarray(hb[f"omega_{side}"])
+        st = np.asarray(hb[f"stable_{side}"])
+        ax.plot(np.where(st, w, np.nan), a, "k-", lw=1, label=f"{label}, stable" if side == "low" else None)
+        ax.plot(np.where(~st, w, np.nan), a, "k--", lw=0.8,
+                label="harmonic balance, unstable" if side == "low" else None)

@@ -68,12 +68,11 @@ def test_sweep_up_and_down_show_the_jump_band(capsys, tmp_path):
     assert 0.3 <= lo <= 0.35 and 0.5 <= hi < 0.55, (lo, hi)
     up, down = (np.asarray(s[d]["peak_to_peak"]) for d in ("up", "down"))
     assert np.all(np.abs(up - down)[om >= 0.55] < 1e-4)
-    from gearjax.cli.oscillator import harmonic_balance_at
+    from gearjax.kahraman_singh import harmonic_balance_states
 
-    p = {"zeta": 0.05, "f_mean": 0.1, "f_alt": 0.1, "backlash": 1.0}
     for w, a in zip(om, s["up"]["first_harmonic"]):
         if w >= 0.6:
-            (hb,) = harmonic_balance_at(float(w), p)
+            (hb,) = harmonic_balance_states(float(w), zeta=0.05, f_mean=0.1, f_alt=0.1)
             assert hb["amplitude"] == pytest.approx(a, rel=0.025) and hb["stable"]
     rec = json.loads((tmp_path / "s" / "sweep.json").read_text())
     assert rec["inputs"]["steps_per_period"] == 128 and rec["inputs"]["omega"] == pytest.approx(om.tolist())

@@ -51,13 +51,6 @@ def _check_omega(values, flag: str) -> None:
         raise UserError(f"`{flag}` must lie in (0, 100] (Ω = ω/ω_n, dimensionless), got {v.min():g}..{v.max():g}")
 
 
-def harmonic_balance_at(omega: float, p: dict) -> list[dict]:
-    """:func:`gearjax.kahraman_singh.harmonic_balance_states` at `omega` for the file's parameters `p`."""
-    from ..kahraman_singh import harmonic_balance_states
-
-    return harmonic_balance_states(omega, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]),
-                                   backlash=p["backlash"])
-
 
 def _contact_fractions(x: np.ndarray, b: float) -> dict:
     return {"drive_contact": float(np.mean(x > b)), "gap": float(np.mean(np.abs(x) <= b)),
@@ -82,7 +75,7 @@ def _reject_stage_flags(args, command: str) -> None:
 # ------------------------------------------------------------------------------------ simulate
 def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
     """``gearjax simulate`` on a Kahraman–Singh file (module docstring)."""
-    from ..kahraman_singh import first_harmonic, kahraman_singh, rest_state
+    from ..kahraman_singh import first_harmonic, harmonic_balance_states, kahraman_singh, rest_state
     from ..solve import simulate
 
     _reject_stage_flags(args, "simulate")
@@ -106,7 +99,8 @@ def simulate_oscillator(args, cfg, src, solver: dict, out) -> int:
         "first_harmonic": float(first_harmonic(x, solver["periods"])),
         "time_fraction": _contact_fractions(x, b),
         # the harmonic balance is that of the dead zone (law "none" is the linear oscillator)
-        "harmonic_balance": None if p["law"] == "none" else harmonic_balance_at(p["omega"], p),
+        "harmonic_balance": None if p["law"] == "none" else harmonic_balance_states(
+            p["omega"], zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"], backlash=p["backlash"]),
         "status": int(np.asarray(res.status)),
     }
     np.savez(out / "simulation.npz", t=np.asarray(res.ts), x=x, xdot=v)
@@ -263,21 +257,13 @@ def sweep_oscillator(args, cfg, src) -> int:
     return 0
 
 
-def _plot_branches(ax, hb, a) -> None:
-    """The harmonic-balance curve on `ax`: stable steady states solid, unstable ones dashed."""
-    for side in ("low", "high"):
-        w = hb[f"omega_{side}"]
-        st = hb[f"stable_{side}"]
-        ax.plot(np.where(st, w, np.nan), a, "k-", lw=1, label="harmonic balance, stable" if side == "low" else None)
-        ax.plot(np.where(~st, w, np.nan), a, "k--", lw=0.8, label="harmonic balance, unstable" if side == "low" else None)
-
-
 def _sweep_plot(path, om, metrics, band, p) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .. import plot
     from ..kahraman_singh import harmonic_balance
 
     b = p["backlash"]
@@ -294,8 +280,8 @@ def _sweep_plot(path, om, metrics, band, p) -> str:
     ax[0].legend(fontsize=8)
     if p["law"] != "none":  # the dead zone's harmonic balance
         a = np.linspace(1e-3 * b, 1.2 * max(max(metrics[d]["first_harmonic"]) for d in metrics) + 1e-3 * b, 4000)
-        hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=abs(p["f_alt"]), backlash=b)
-        _plot_branches(ax[1], hb, a)
+        hb = harmonic_balance(a, zeta=p["zeta"], f_mean=p["f_mean"], f_alt=p["f_alt"], backlash=b)
+        plot.harmonic_balance_branches(ax[1], hb, a)
     ax[1].set_xlim(om.min(), om.max())
     ax[1].set_xlabel("Ω = ω/ω_n")
     ax[1].set_ylabel("first-harmonic amplitude / b")
@@ -373,4 +359,4 @@ def not_for_oscillator(command: str) -> UserError:
 
 
 __all__ = ["is_oscillator", "simulate_oscillator", "sweep_oscillator", "bifurcation_oscillator",
-           "harmonic_balance_at", "not_for_oscillator", "STEPS_PER_PERIOD"]
+           "not_for_oscillator", "STEPS_PER_PERIOD"]
