@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import time
 from pathlib import Path
 
@@ -43,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import gearjax
-from gearjax import solve, static
+from gearjax import nonlinear, solve, static
 from gearjax.two_speed import PAPER, load_two_speed_preset, two_speed
 
 OMEGA_H = (0.7633, 1.6196, 1.9332, 2.2588)
@@ -64,37 +63,11 @@ def n_distinct(x: np.ndarray, tol: float = TOL) -> int:
     return len(centres)
 
 
-def zero_one_test(phi: np.ndarray, n_c: int = 100, seed: int = 0) -> float:
-    """Gottwald–Melbourne 0–1 test for chaos (2009, correlation method) of the series `phi`:
-    the median over random c ∈ (π/5, 4π/5) of corr(n, D_c(n)), n ≤ N/10. ≈ 0 regular, ≈ 1 chaotic."""
-    phi = np.asarray(phi, dtype=float)
-    N = phi.size
-    ncut = max(N // 10, 3)
-    j = np.arange(1, N + 1)
-    ns = np.arange(1, ncut + 1)
-    rng = np.random.default_rng(seed)
-    ks = []
-    for c in rng.uniform(math.pi / 5, 4 * math.pi / 5, n_c):
-        pc, qc = np.cumsum(phi * np.cos(j * c)), np.cumsum(phi * np.sin(j * c))
-        M = np.array([np.mean((pc[n:] - pc[:-n]) ** 2 + (qc[n:] - qc[:-n]) ** 2) for n in ns])
-        D = M - np.mean(phi) ** 2 * (1 - np.cos(ns * c)) / (1 - np.cos(c))
-        if np.std(D) == 0:
-            ks.append(0.0)
-            continue
-        ks.append(float(np.corrcoef(ns, D)[0, 1]))
-    return float(np.median(ks))
-
-
-def _quarter_spreads(y: np.ndarray) -> np.ndarray:
-    """Spread (largest coordinate range) of the points y in each quarter of the sequence."""
-    return np.array([np.max(np.ptp(q, axis=0)) for q in np.array_split(y, 4)])
-
-
 def motion_type(x: np.ndarray, tol: float = TOL, n_max: int = 16) -> dict:
     """Classify a Poincaré sequence x (K, d) (module docstring): period-n when the sequence
     repeats after n points to `tol` and has n distinct points; "settling" when every n-th
-    subsequence contracts steadily (its spread shrinks from quarter to quarter of the window, by more
-    than a quarter overall); else the 0–1 test."""
+    subsequence contracts steadily (:func:`gearjax.nonlinear.settling_period`); else the 0–1 test
+    (:func:`gearjax.nonlinear.zero_one_test`)."""
     K = len(x)
     nd = n_distinct(x, tol)
     out = {"n_distinct": nd, "n_points": K}
@@ -102,13 +75,11 @@ def motion_type(x: np.ndarray, tol: float = TOL, n_max: int = 16) -> dict:
         if nd <= n and np.max(np.abs(x[n:] - x[:-n])) < tol:
             out.update(type=f"period-{n}", period=n)
             return out
-    for n in range(1, min(8, K // 24) + 1):
-        spreads = np.array([_quarter_spreads(x[i::n]) for i in range(n)])  # (n, 4)
-        if np.all(np.diff(spreads, axis=1) < 0) and np.all(spreads[:, -1] < 0.75 * spreads[:, 0]):
-            out.update(type=f"settling towards period-{n} (transient not over)", period=n,
-                       spread_last_over_first_quarter=float(np.max(spreads[:, -1] / spreads[:, 0])))
-            return out
-    kval = zero_one_test(x[:, 0])
+    n = nonlinear.settling_period(x)
+    if n:
+        out.update(type=f"settling towards period-{n} (transient not over)", period=n)
+        return out
+    kval = float(nonlinear.zero_one_test(x[:, 0]))
     kind = "quasi-periodic" if kval < 0.3 else "chaotic" if kval > 0.7 else "non-periodic (0–1 test undecided)"
     out.update(type=kind, zero_one_K=kval)
     return out

@@ -161,19 +161,6 @@ def check_swept_leaves(base, params, wh: float, mu: float, where=WHERE) -> None:
 # --------------------------------------------------------------------------------------------
 # classification
 # --------------------------------------------------------------------------------------------
-def _quarter_spreads(y: np.ndarray) -> np.ndarray:
-    return np.array([np.max(np.ptp(q, axis=0)) for q in np.array_split(y, 4)])
-
-
-def settling(x: np.ndarray, n_max: int = 8) -> int:
-    """n when every n-th subsequence contracts steadily across the window (0: none)."""
-    for n in range(1, min(n_max, len(x) // 24) + 1):
-        s = np.array([_quarter_spreads(x[i::n]) for i in range(n)])
-        if np.all(np.diff(s, axis=1) < 0) and np.all(s[:, -1] < 0.75 * s[:, 0]):
-            return n
-    return 0
-
-
 def classify(x: np.ndarray, lam: float | None, *, rtol: float, atol: float, lyap_tol: float) -> dict:
     if np.max(np.ptp(x, axis=0)) < 10 * atol:  # every point within 10 atol: period-1 at this resolution
         return {"type": "period-1", "n": 1, "note": "spread < 10 atol"}
@@ -181,7 +168,7 @@ def classify(x: np.ndarray, lam: float | None, *, rtol: float, atol: float, lyap
     n = int(nonlinear.period_n(x, rtol, atol=atol_v))
     if n > 0:
         return {"type": f"period-{n}", "n": n}
-    ns = settling(x)
+    ns = nonlinear.settling_period(x)
     if ns:
         return {"type": f"settling → period-{ns}", "n": ns}
     if lam is not None and math.isfinite(lam):

@@ -47,8 +47,11 @@ __all__ = [
     "zero_one_test",
     "is_quasi_periodic",
     "largest_lyapunov_exponent",
+    "settling_period",
     "Motion",
     "classify_motion",
+    "PERIOD_ATOL",
+    "MIN_ZERO_ONE_POINTS",
 ]
 
 
@@ -112,6 +115,16 @@ def poincare_points(result, output=None, *, model=None) -> Array:
 # --------------------------------------------------------------------------------------------
 
 
+#: Default absolute tolerance of :func:`period_n`, relative to the points' scale.
+PERIOD_ATOL = 1e-6
+
+#: Fewest Poincaré points from which :func:`classify_motion` trusts the 0–1 test without an
+#: exponent. Measured on quasi-periodic rotations x_j = cos 2πaj + 0.3 cos(4πaj + 1), a uniform in
+#: (0.02, 0.49), and the logistic map at r ∈ (3.9, 4): at 100 points 9 of 20 rotations gave
+#: K > 0.7 ("chaotic"), at 200 3 of 60, at 250 and 300 none of 60 and 100.
+MIN_ZERO_ONE_POINTS = 300
+
+
 def _as_2d(points) -> Array:
     p = jnp.asarray(points, dtype=float)
     return p.reshape(p.shape[0], -1)
@@ -123,8 +136,14 @@ def period_n(points: ArrayLike, rtol: float = 1e-3, *, n_max: int = 16,
 
     `points` (N,) or (N, ...) Poincaré points (N > n is needed to test n; n ≥ N is never
     reported). tol = `rtol` × spread + `atol` per component, spread = max − min over the points;
-    `atol` defaults to 1e-9 × (max |p| + spread) so that an exact period-1 orbit, whose spread is
-    round-off, is still recognised. Pure JAX (jit/vmap-able); returns an int array.
+    `atol` defaults to :data:`PERIOD_ATOL` (1e-6) × (max |p| + spread), so that a period-1 orbit,
+    whose spread is only the integration error, is recognised after a fixed-step run (round-off)
+    and after an adaptive one at its default tolerances (measured: a displacement's Poincaré points
+    scattered by 2e-9 of its value); motion that repeats to 1e-6 of its scale counts as periodic.
+    The scale is the component's own: a component whose value at the section is small against its
+    swing over the period (a velocity sampled near its zero crossing: 4e-5 of its value on the same
+    adaptive run) needs `atol` ≈ 10 × the solver's rtol × its swing. Pure JAX (jit/vmap-able);
+    returns an int array.
     """
     p = _as_2d(points)
     return _period_n_core(p, jnp.asarray(rtol, dtype=float),
@@ -136,7 +155,7 @@ def _period_n_core(p, rtol, atol, n_max: int):
     N = p.shape[0]
     spread = jnp.max(p, axis=0) - jnp.min(p, axis=0)
     if atol is None:
-        atol = 1e-9 * (jnp.max(jnp.abs(p), axis=0) + spread)
+        atol = PERIOD_ATOL * (jnp.max(jnp.abs(p), axis=0) + spread)
     tol = rtol * spread + atol
     finite = jnp.all(jnp.isfinite(p))
     n_top = min(int(n_max), N - 1)
@@ -145,6 +164,28 @@ def _period_n_core(p, rtol, atol, n_max: int):
         ok = jnp.all(jnp.abs(p[n:] - p[:-n]) <= tol)
         result = jnp.where(ok, n, result)
     return jnp.where(finite, result, 0).astype(int)
+
+
+def _quarter_spreads(p: np.ndarray) -> np.ndarray:
+    return np.array([np.max(np.ptp(q, axis=0)) for q in np.array_split(p, 4)])
+
+
+def settling_period(points: ArrayLike, *, n_max: int = 8) -> int:
+    """n ≥ 1 when the points are still converging onto a period-n orbit: for the smallest n ≤ `n_max`
+    every n-th subsequence p[i::n] shrinks steadily over the window (its spread, max − min, falls
+    from each quarter of the window to the next, and to below 3/4 of the first quarter's in the
+    last); 0 if none. Needs 24 n points to test n. A transient that decays more slowly than the
+    window is long would otherwise pass for quasi-periodic (its points do not repeat, and the 0–1
+    test reads a monotone drift as regular). Python-level (returns an int).
+    """
+    x = np.asarray(_as_2d(points))
+    if not np.all(np.isfinite(x)):
+        return 0
+    for n in range(1, min(int(n_max), x.shape[0] // 24) + 1):
+        s = np.array([_quarter_spreads(x[i::n]) for i in range(n)])
+        if np.all(np.diff(s, axis=1) < 0) and np.all(s[:, -1] < 0.75 * s[:, 0]):
+            return n
+    return 0
 
 
 # --------------------------------------------------------------------------------------------
@@ -239,8 +280,9 @@ def _run(system, y, i0, nsteps: int, h):
 
 
 @eqx.filter_jit
-def _lyap_core(system, y0, v0, h, sp: int, n_tr: int, n_blocks: int, every: int):
+def _lyap_core(system, y0, v0, h, sp: int, n_tr: int, n_blocks: int, every: int, proj=None):
     y = jax.lax.stop_gradient(y0)
+    keep = (lambda v: v) if proj is None else (lambda v: proj @ v)  # noqa: E731
 
     def tr_body(yy, k):
         return _run(system, yy, k * sp, sp, h), None
@@ -254,10 +296,12 @@ def _lyap_core(system, y0, v0, h, sp: int, n_tr: int, n_blocks: int, every: int)
         yy, vv, acc = carry
         fmap = lambda z: _run(system, z, i_start + k * block, block, h)  # noqa: E731
         y1, v1 = jax.jvp(fmap, (yy,), (vv,))
+        v1 = keep(v1)
         nrm = jnp.linalg.norm(v1)
         return (y1, v1 / nrm, acc + jnp.log(nrm)), jnp.log(nrm)
 
-    v = v0 / jnp.linalg.norm(v0)
+    v = keep(v0)
+    v = v / jnp.linalg.norm(v)
     (y_end, v_end, acc), logs = jax.lax.scan(blk, (y, v, jnp.asarray(0.0)), jnp.arange(n_blocks))
     return acc, logs, y_end, v_end
 
@@ -274,6 +318,7 @@ def largest_lyapunov_exponent(
     v0: ArrayLike | None = None,
     scaled_state: bool = False,
     return_history: bool = False,
+    model=None,
 ):
     """The largest Lyapunov exponent λ₁ [1/s] of the system's steady motion (Benettin et al. 1980).
 
@@ -286,6 +331,16 @@ def largest_lyapunov_exponent(
     τ_total the scaled time of the `n_periods` measuring periods (`n_periods` must be a multiple of
     `renormalise_every`). The norm is the Euclidean norm of the scaled state (x, x'), which is
     O(1) in every component; any norm gives the same limit.
+
+    Free rigid-body modes: a train free to turn as a whole (or a two-degree-of-freedom differential,
+    a slipping clutch) has neutral modes K̄ u = 0 whose velocity–angle pairs grow the tangent
+    vector linearly, so λ₁ then tends to 0 only from above, like ln(nT)/(nT), for any motion.
+    Pass the simulated `model` (:class:`~gearjax.model.GearTrainModel`): the tangent vector's
+    components along its free modes (:func:`gearjax.static.rigid_body_modes`, in position and
+    velocity) are then removed M-orthogonally at the start and at every renormalisation, which
+    gives the exponent of the elastic motion (exact when the free modes carry only internal and
+    constant loads: no elastic force then moves them, Φ_RE = 0). A model without free modes is
+    unchanged by it.
 
     The period (`h` · `steps_per_period`) should be the forcing / mesh period so the Poincaré
     samples of a run line up, but any whole number of steps works for the exponent.
@@ -316,12 +371,34 @@ def largest_lyapunov_exponent(
     h_tau = w * jnp.asarray(h, dtype=float)
     if is_concrete(h_tau) and not bool(jnp.all(h_tau > 0)):
         raise ValueError(f"`h` must be > 0 [s]; got {h}.")
-    acc, logs, y_end, _ = _lyap_core(system, ys, vv, h_tau, sp, n_tr, n_per // every, every)
+    proj = None if model is None else _free_mode_projector(model, system)
+    acc, logs, y_end, _ = _lyap_core(system, ys, vv, h_tau, sp, n_tr, n_per // every, every, proj)
     lam_tau = acc / (n_per * sp * h_tau)
     lam = lam_tau * w  # λ_t = ω_ref λ_τ, since τ = ω_ref t
     if return_history:
         return lam, logs, y_end
     return lam
+
+
+def _free_mode_projector(model, system: DynamicSystem):
+    """(2n, 2n) projector of the scaled state (x, x') that removes the components along the
+    model's free modes U (K̄ U = 0) M-orthogonally: Q = I − U (Uᵀ M U)⁻¹ Uᵀ M in physical
+    coordinates, S⁻¹ Q S in scaled ones (q = S x, q̇ = ω_ref S x'); None without free modes."""
+    from .static import rigid_body_modes
+
+    n = system.n_dofs
+    if getattr(model, "n_dofs", None) != n:
+        raise ValueError(f"`model` has {getattr(model, 'n_dofs', '?')} dofs; the system has {n}: "
+                         "pass the model the system was made from.")
+    U = np.asarray(rigid_body_modes(model))
+    if U.shape[1] == 0:
+        return None
+    M = np.asarray(model.mass, dtype=float)
+    Q = np.eye(n) - U @ np.linalg.solve(U.T @ M @ U, U.T @ M)
+    s = np.asarray(system.scales.q_scale, dtype=float)
+    Qx = Q * (s[None, :] / s[:, None])  # S⁻¹ Q S
+    z = np.zeros((n, n))
+    return jnp.asarray(np.block([[Qx, z], [z, Qx]]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -333,15 +410,16 @@ def is_quasi_periodic(points: ArrayLike, lyapunov: ArrayLike | None = None, *, r
                       n_max: int = 16, lyap_tol: float | None = None, k_tol: float = 0.2,
                       component: int = 0, **zero_one_kw) -> bool:
     """Quasi-periodic motion on the Poincaré section: the points are finite, not period-n
-    (:func:`period_n` with `rtol`, n ≤ `n_max`), the 0–1 test (:func:`zero_one_test`, on
-    component `component`) gives K < `k_tol` (regular), and, when `lyapunov` [1/s] is given,
-    |λ₁| ≤ `lyap_tol` [1/s] (a torus has λ₁ = 0: the points then fill a closed curve rather than
-    converge to a few points or spread over a strange attractor). Python-level (returns a bool).
+    (:func:`period_n` with `rtol`, n ≤ `n_max`), not settling (:func:`settling_period`), the 0–1
+    test (:func:`zero_one_test`, on component `component`) gives K < `k_tol` (regular), and, when
+    `lyapunov` [1/s] is given, |λ₁| ≤ `lyap_tol` [1/s] (a torus has λ₁ = 0: the points then fill a
+    closed curve rather than converge to a few points or spread over a strange attractor).
+    Python-level (returns a bool).
     """
     p = _as_2d(points)
     if not bool(jnp.all(jnp.isfinite(p))):
         return False
-    if int(period_n(p, rtol, n_max=n_max)) > 0:
+    if int(period_n(p, rtol, n_max=n_max)) > 0 or settling_period(p):
         return False
     if lyapunov is not None:
         if lyap_tol is None:
@@ -353,14 +431,17 @@ def is_quasi_periodic(points: ArrayLike, lyapunov: ArrayLike | None = None, *, r
 
 
 class Motion(NamedTuple):
-    """Result of :func:`classify_motion`: `label` ("period-n", "quasi-periodic", "chaotic" or
-    "transient/unknown"), `n` (the period for period-n, else 0), `lyapunov` [1/s] and `k01` (the
-    0–1 test K, NaN when not computed)."""
+    """Result of :func:`classify_motion`: `label` ("period-n", "quasi-periodic", "chaotic",
+    "non-periodic" (no period found, too few points to tell quasi-periodic from chaotic) or
+    "transient/unknown"), `n` (the period for period-n, else 0), `lyapunov` [1/s], `k01` (the
+    0–1 test K, NaN when not computed) and `note` (why a motion is "non-periodic" or
+    "transient/unknown"; empty otherwise)."""
 
     label: str
     n: int
     lyapunov: float
     k01: float
+    note: str = ""
 
 
 def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: float | None = None,
@@ -369,21 +450,26 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
                     **zero_one_kw) -> Motion:
     """Classify a steady motion from its Poincaré points and largest Lyapunov exponent λ₁ [1/s].
 
-    Without an exponent (`lyapunov` None) the rules are: non-finite points → "transient/unknown";
-    :func:`period_n` finds n → "period-n"; fewer than 22 points (too few for a meaningful
-    0–1 test) → "transient/unknown";
-    K < `k_tol` → "quasi-periodic", K > `k_chaotic` → "chaotic" (Gottwald & Melbourne 2009: K
-    near 0 regular, near 1 chaotic), else "transient/unknown". `atol` goes to :func:`period_n`.
+    Without an exponent (`lyapunov` None) the rules are, in order: non-finite points →
+    "transient/unknown"; :func:`period_n` finds n → "period-n"; the points still converge
+    (:func:`settling_period`) → "transient/unknown"; fewer than :data:`MIN_ZERO_ONE_POINTS` (300)
+    points, too few for a reliable 0–1 test → "non-periodic"; the 0–1 test K < `k_tol` →
+    "quasi-periodic", K > `k_chaotic` → "chaotic" (Gottwald & Melbourne 2009: K near 0 regular,
+    near 1 chaotic), else "transient/unknown". `atol` goes to :func:`period_n`.
 
     Rules with λ₁, in order (`lyap_tol` [1/s], needed then, is the level below which |λ₁| counts as
     zero; choose it against the estimate's accuracy, ~ 1/(n_periods T), and the system's rates):
 
     1. non-finite points or λ₁ → "transient/unknown";
     2. λ₁ > `lyap_tol` → "chaotic" (sensitive dependence on initial conditions);
-    3. :func:`period_n` finds n ≥ 1 (`rtol`, `n_max`) → "period-n";
-    4. |λ₁| ≤ `lyap_tol` (and, with `use_zero_one`, the 0–1 test K < `k_tol`) → "quasi-periodic";
-    5. otherwise (λ₁ < −`lyap_tol` but the points do not repeat: the run has not settled yet, or the
+    3. :func:`period_n` finds n ≥ 1 (`rtol`, `n_max`, `atol`) → "period-n";
+    4. the points still converge (:func:`settling_period`) → "transient/unknown";
+    5. |λ₁| ≤ `lyap_tol` (and, with `use_zero_one`, the 0–1 test K < `k_tol`) → "quasi-periodic";
+    6. otherwise (λ₁ < −`lyap_tol` but the points do not repeat: the run has not settled yet, or the
        period exceeds `n_max`, or the 0–1 test disagrees) → "transient/unknown".
+
+    With a train that has free rigid-body modes, compute λ₁ with
+    ``largest_lyapunov_exponent(..., model=model)``: otherwise it tends to 0 only from above.
 
     Python-level (returns a :class:`Motion`).
     """
@@ -395,11 +481,19 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
         n = int(period_n(p, rtol, n_max=n_max, atol=atol))
         if n > 0:
             return Motion(f"period-{n}", n, nan, nan)
-        if p.shape[0] < 22:
-            return Motion("transient/unknown", 0, nan, nan)
+        ns = settling_period(p)
+        if ns:
+            return Motion("transient/unknown", 0, nan, nan, f"still settling towards period-{ns}")
+        if p.shape[0] < MIN_ZERO_ONE_POINTS:
+            return Motion("non-periodic", 0, nan, nan,
+                          f"no period ≤ {min(int(n_max), p.shape[0] - 1)}; {p.shape[0]} points are too few for the "
+                          f"0–1 test (≥ {MIN_ZERO_ONE_POINTS}) or pass a Lyapunov exponent")
         k = float(zero_one_test(p[:, component], **zero_one_kw))
-        label = "quasi-periodic" if k < k_tol else "chaotic" if k > k_chaotic else "transient/unknown"
-        return Motion(label, 0, nan, k)
+        if k < k_tol:
+            return Motion("quasi-periodic", 0, nan, k)
+        if k > k_chaotic:
+            return Motion("chaotic", 0, nan, k)
+        return Motion("transient/unknown", 0, nan, k, f"0–1 test undecided (K = {k:.2f})")
     if lyap_tol is None:
         raise ValueError("`lyap_tol` [1/s] is needed with `lyapunov`.")
     lam = float(lyapunov)
@@ -411,11 +505,14 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
     n = int(period_n(p, rtol, n_max=n_max, atol=atol))
     if n > 0:
         return Motion(f"period-{n}", n, lam, nan)
+    ns = settling_period(p)
+    if ns:
+        return Motion("transient/unknown", 0, lam, nan, f"still settling towards period-{ns}")
     if abs(lam) <= lyap_tol:
         if use_zero_one:
             k = float(zero_one_test(p[:, component], **zero_one_kw))
             if k < k_tol:
                 return Motion("quasi-periodic", 0, lam, k)
-            return Motion("transient/unknown", 0, lam, k)
+            return Motion("transient/unknown", 0, lam, k, f"λ₁ ≈ 0 but the 0–1 test gives K = {k:.2f}")
         return Motion("quasi-periodic", 0, lam, nan)
-    return Motion("transient/unknown", 0, lam, nan)
+    return Motion("transient/unknown", 0, lam, nan, "λ₁ < 0 but the points do not repeat within n_max")

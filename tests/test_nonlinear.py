@@ -180,7 +180,7 @@ def test_classify_without_lyapunov_uses_period_and_zero_one():
     golden = 0.5 * (math.sqrt(5.0) - 1.0)
     m = classify_motion(np.cos(2 * math.pi * golden * k), None)
     assert m.label == "quasi-periodic" and m.k01 < 0.2
-    assert classify_motion(x[:10], None).label == "transient/unknown"  # too few points for the 0–1 test
+    assert classify_motion(x[:10], None).label == "non-periodic"  # too few points for the 0–1 test
     with pytest.raises(ValueError, match="lyap_tol"):
         classify_motion(x, 0.1)
 
@@ -202,3 +202,74 @@ def test_zero_one_test_refuses_bad_arguments():
     with pytest.raises(ValueError, match="non-finite"):
         zero_one_test(np.where(np.arange(300) == 5, np.nan, x))
     assert abs(float(zero_one_test(x))) < 0.2  # periodic: K ≈ 0
+
+
+def test_period_n_default_tolerance_recognises_an_adaptive_period_one_orbit():
+    """Found in review: the default absolute tolerance, 1e-9 of the points' scale, read the
+    Poincaré points of an adaptive run at its default rtol (1e-8), scattered by 2e-9 of their
+    value, as aperiodic. The default is now 1e-6 of the scale (`PERIOD_ATOL`); the same points with
+    the old tolerance still fail (so this checks the change, not the orbit)."""
+    model = kahraman_singh(zeta=0.05, f_a=0.1, omega=3.0)  # in contact throughout: linear
+    res = simulate(model, n_periods=64, n_transient=300, y0=(jnp.array([1.1]), jnp.array([0.0])))
+    x = np.asarray(poincare_points(res, "x", model=model))
+    scale = np.max(np.abs(x)) + np.ptp(x)
+    assert 1e-9 * scale < np.ptp(x) < 1e-7 * scale  # the adaptive scatter sits between the two
+    assert int(period_n(x, atol=1e-9 * scale)) == 0
+    assert int(period_n(x)) == 1
+    assert classify_motion(x, None).label == "period-1"
+
+
+def test_classify_settling_and_too_few_points():
+    """A slowly decaying transient (points converging onto a fixed point over the window) is not
+    quasi-periodic, and fewer than MIN_ZERO_ONE_POINTS points give no 0–1 verdict: at 100 points the
+    0–1 test called 9 of 20 quasi-periodic rotations chaotic (measured for `MIN_ZERO_ONE_POINTS`)."""
+    from gearjax.nonlinear import MIN_ZERO_ONE_POINTS, settling_period
+
+    k = np.arange(400)
+    decay = 1.0 + 0.5 * np.exp(-k / 150.0) * np.cos(2 * math.pi * GOLDEN * k)
+    assert settling_period(decay) == 1
+    m = classify_motion(decay, None)
+    assert m.label == "transient/unknown" and "settling" in m.note, m
+    assert not is_quasi_periodic(decay)
+    # a two-branch orbit converging: every second point contracts
+    two = np.where(k % 2 == 0, 1.0, -1.0) + 0.3 * np.exp(-k / 200.0) * np.cos(0.37 * k)
+    assert settling_period(two) == 2
+    # a steady torus is not settling; with ≥ MIN_ZERO_ONE_POINTS points it is quasi-periodic
+    torus = np.cos(2 * math.pi * GOLDEN * k) + 0.3 * np.cos(4 * math.pi * GOLDEN * k + 1.0)
+    assert settling_period(torus) == 0
+    assert classify_motion(torus[:MIN_ZERO_ONE_POINTS], None).label == "quasi-periodic"
+    m = classify_motion(torus[:100], None)
+    assert (m.label, m.n) == ("non-periodic", 0) and math.isnan(m.k01), m
+    # the 0-1 test itself, at 100 points, reads rotations as chaotic often enough to refuse it
+    rng = np.random.default_rng(1)
+    n_chaotic = 0
+    for _ in range(20):
+        a = rng.uniform(0.02, 0.49) + 1e-3 * math.sqrt(2.0)
+        x = np.cos(2 * math.pi * a * k[:100] + rng.uniform(0, 2 * math.pi)) + 0.3 * np.cos(4 * math.pi * a * k[:100] + 1.0)
+        n_chaotic += float(zero_one_test(x)) > 0.7
+    assert n_chaotic >= 3
+
+
+def test_lyapunov_with_a_free_rigid_body_mode():
+    """Two inertias joined by a damped mesh turn freely as a whole. Without the model the tangent
+    vector's rigid velocity component grows the estimate like ln(t)/t > 0 for a motion that decays;
+    with `model=` the free mode is projected out and λ₁ is the elastic mode's decay rate
+    −c(1/m₁ + 1/m₂)/2 (Re of the eigenvalues of δ'' + c μ⁻¹ δ' + k μ⁻¹ δ = 0)."""
+    m1, m2, k, c = 1.0, 2.0, 1.0e6, 30.0
+    model = _model([[m1, 0.0], [0.0, m2]], np.zeros((2, 2)), [[1.0, -1.0]], k_mean=k, mesh_damping=c,
+                   dof_labels=["a", "b"])
+    system = make_system(model)
+    inv_mu = 1 / m1 + 1 / m2
+    wn = math.sqrt(k * inv_mu)
+    T = 1.37 * 2 * math.pi / wn
+    sp = 64
+    y0 = jnp.array([1e-6, -1e-6, 0.0, 0.0])
+    kw = dict(h=T / sp, steps_per_period=sp, n_periods=400)
+    lam_free = float(largest_lyapunov_exponent(system, y0, **kw))
+    lam = float(largest_lyapunov_exponent(system, y0, model=model, **kw))
+    ref = -0.5 * c * inv_mu
+    assert abs(ref) < wn  # underdamped
+    assert lam_free > 0.0
+    np.testing.assert_allclose(lam, ref, rtol=1e-3)
+    with pytest.raises(ValueError, match="dofs"):
+        largest_lyapunov_exponent(system, y0, model=kahraman_singh(), **kw)

@@ -28,7 +28,8 @@ RMS dynamic transmission error of every mesh (:func:`gearjax.analysis.rms_dte`) 
 ``bifurcation`` reports per value the Poincaré points (one per period) of ``--output`` (a dof
 label, ``qdot:LABEL``, or a mesh label: the mesh deflection) and the motion type of
 :func:`gearjax.nonlinear.classify_motion` (period-n with the tolerance ``--rtol`` × spread +
-``--atol``; otherwise the 0–1 test of Gottwald & Melbourne 2009 on ≥ 22 points).
+``--atol``; points still converging: transient; otherwise the 0–1 test of Gottwald & Melbourne
+2009 from 300 Poincaré points (``--periods 300`` or more), "non-periodic" with fewer).
 """
 
 from __future__ import annotations
@@ -525,7 +526,8 @@ def classify_points(points: np.ndarray, *, rtol: float, atol: float) -> list[dic
             out.append({"type": "period-1", "n": 1, "zero_one_K": None})
             continue
         m = nonlinear.classify_motion(p, None, rtol=rtol, atol=atol)
-        out.append({"type": m.label, "n": int(m.n), "zero_one_K": None if math.isnan(m.k01) else float(m.k01)})
+        out.append({"type": m.label, "n": int(m.n), "zero_one_K": None if math.isnan(m.k01) else float(m.k01),
+                    **({"note": m.note} if m.note else {})})
     return out
 
 
@@ -540,7 +542,7 @@ def _intervals(values, types) -> list[dict]:
     return out
 
 
-_COLOURS = {"period-1": "C0", "period-2": "C1", "quasi-periodic": "C2", "chaotic": "C3"}
+_COLOURS = {"period-1": "C0", "period-2": "C1", "quasi-periodic": "C2", "chaotic": "C3", "non-periodic": "C4"}
 
 
 def _bif_plot(path: Path, values, points, motions, facts, output) -> str:
