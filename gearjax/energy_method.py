@@ -191,7 +191,10 @@ def _maybe_check(gear: Gear, name: str):
     except Exception:  # traced: no Python-side warning possible
         return
     if np.ndim(np.asarray(gear.profile_shift)) == 0 and np.ndim(np.asarray(gear.module)) == 0:
-        sainsot_fit_check(gear, name=name)
+        try:
+            sainsot_fit_check(gear, name=name)
+        except jax.errors.ConcretizationTypeError:  # inside a jit trace every jnp result is a tracer
+            return
 
 
 # --------------------------------------------------------------------------------------------
@@ -282,6 +285,9 @@ def single_pair_stiffness(pair: GearPair, s, material: Material, *, n_nodes: int
     fillet-foundation compliance out of ``total`` (the classic Yang & Lin / Tian model, as many papers
     compare; it is about half of the compliance with the default bore, and for the ring it rests on
     Sainsot's fit used outside its range)."""
+    if foundation:
+        _maybe_check(pair.gear1, "gear1")
+        _maybe_check(pair.gear2, "gear2")
     s = jnp.asarray(s, dtype=float)
     L = pair.face_width
     r1, r2 = pair.contact_radii(s)
@@ -314,8 +320,9 @@ def mesh_stiffness(pair: GearPair, theta, material: Material, *, max_pairs: int 
     ``return_pairs`` also the number of engaged pairs is returned; ``foundation`` as in
     :func:`single_pair_stiffness`."""
     _check_max_pairs(pair, max_pairs)
-    _maybe_check(pair.gear1, "gear1")
-    _maybe_check(pair.gear2, "gear2")
+    if foundation:
+        _maybe_check(pair.gear1, "gear1")
+        _maybe_check(pair.gear2, "gear2")
     template, teeth = _teeth_apart(pair)
     return _mesh_stiffness_core(template, teeth, jnp.asarray(theta, dtype=float), material, int(max_pairs),
                                 int(n_nodes), bool(return_pairs), bool(foundation))
@@ -415,8 +422,9 @@ def mesh_stiffness_fourier(pair: GearPair, material: Material, n_harmonics: int,
     npan = max(4, R) if n_panels is None else int(n_panels)
     if npan < 1 or n_per_panel < 2:
         raise ValueError(f"`n_panels` must be ≥ 1 and `n_per_panel` ≥ 2 (got {npan}, {n_per_panel})")
-    _maybe_check(pair.gear1, "gear1")
-    _maybe_check(pair.gear2, "gear2")
+    if foundation:
+        _maybe_check(pair.gear1, "gear1")
+        _maybe_check(pair.gear2, "gear2")
     template, teeth = _teeth_apart(pair)
     return _fourier_core(template, teeth, material, R, npan, int(n_per_panel), int(n_nodes), bool(foundation))
 

@@ -292,3 +292,40 @@ def test_foundation_switch_and_iso_internal_sign():
     x1, x2 = 0.1872, -0.6820
     expected = c[0] + c[1] / 44 + c[3] * x1 + c[4] * x1 / 44 + c[5] * x2 + c[7] * x1**2 + c[8] * x2**2
     np.testing.assert_allclose(q, expected, rtol=1e-12)
+
+
+def test_every_foundation_entry_point_warns_outside_sainsots_fit():
+    """Found in review: `single_pair_stiffness` and `mean_mesh_stiffness` used Sainsot et al.'s
+    (2004) fit outside its ranges without the warning `mesh_stiffness` gives. A thin rim
+    (bore 0.9 r_f: h_f = 1.11 < 1.8) is outside it; with ``foundation=False`` nothing warns."""
+    from gearjax.energy_method import single_pair_stiffness
+
+    g1 = Gear(30, 3e-3, A20, 0.0, 0.02)
+    thin = GearPair(eqx.tree_at(lambda g: g.bore_radius, g1, 0.9 * float(g1.root_radius), is_leaf=lambda x: x is None),
+                    Gear(45, 3e-3, A20, 0.0, 0.02))
+    s = 0.5 * (float(thin.contact_start) + float(thin.contact_end))
+    for call in (lambda **kw: single_pair_stiffness(thin, s, STEEL, **kw),
+                 lambda **kw: mean_mesh_stiffness(thin, STEEL, **kw)):
+        with pytest.warns(UserWarning, match="gear1: fillet-foundation fit"):
+            call()
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            call(foundation=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        single_pair_stiffness(std_pair(), s, STEEL)  # the default bore is inside the fit
+
+
+def test_foundation_check_is_silent_inside_jit():
+    """The fit check is Python-side: inside ``jax.jit`` (a traced face width, every jnp result a
+    tracer) it is skipped, and the jitted gradient equals the eager one (found when the check was
+    added to `single_pair_stiffness`: the mesh-stiffness notebook's jitted dk̄/db failed)."""
+    pair = std_pair()
+
+    def mean_k(b):
+        wide = eqx.tree_at(lambda p: (p.gear1.face_width, p.gear2.face_width), pair, (b, b))
+        return mean_mesh_stiffness(wide, STEEL)
+
+    v, g = jax.jit(jax.value_and_grad(mean_k))(0.02)
+    np.testing.assert_allclose(float(g) * 0.02, float(v), rtol=1e-9)  # k̄ ∝ b
+    np.testing.assert_allclose(float(v), float(mean_k(0.02)), rtol=1e-12)
