@@ -451,6 +451,16 @@ def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: fl
         raise ValueError(f"{name}: module mismatch gear1 {_fl(g1.module)} m vs gear2 {_fl(g2.module)} m")
     if abs(_fl(g1.pressure_angle) - _fl(g2.pressure_angle)) > 1e-12:
         raise ValueError(f"{name}: pressure_angle mismatch {_fl(g1.pressure_angle)} vs {_fl(g2.pressure_angle)} rad")
+    a0 = _fl(g1.pressure_angle)
+    sgn, dz = (-1, g2.teeth - g1.teeth) if pair.internal else (1, g2.teeth + g1.teeth)
+    x_sum = _fl(g2.profile_shift) + sgn * _fl(g1.profile_shift)
+    inv_w = math.tan(a0) - a0 + 2.0 * math.tan(a0) * x_sum / dz
+    if not inv_w > 0:  # inv α′ ≤ 0: no operating pressure angle α′ > 0 (the inverse involute would clip to 0)
+        combo = "x2 − x1" if pair.internal else "x1 + x2"
+        x_min = -dz * (math.tan(a0) - a0) / (2.0 * math.tan(a0))
+        raise ValueError(f"{name}: profile shifts {combo} = {x_sum:.4g} give inv α′ = {inv_w:.4g} ≤ 0 (operating "
+                         f"pressure angle of the zero-backlash mesh, inv α′ = inv α + 2 tan α ({combo})/{dz}): "
+                         f"the teeth are too thin to mesh at any centre distance; {combo} must be > {x_min:.4g}")
     a_op = _finite(f"{name}.centre_distance", pair.centre_distance)
     if a_op <= 0:
         raise ValueError(f"{name}: operating centre distance {a_op} m ≤ 0")

@@ -227,3 +227,22 @@ def test_tip_to_root_clearance_is_checked():
     with pytest.raises(ValueError, match=r"tip-to-root clearance -7.3668e-05 m < 0"):
         check_pair(pair)
     check_pair(GearPair(Gear(20, 3e-3, a, 0.3, 0.02), Gear(40, 3e-3, a, 0.2, 0.02)))  # ordinary shifts pass
+
+
+def test_too_negative_profile_shift_sum_is_named():
+    """Found in review: x1 + x2 = −1.8 on 20/20 teeth makes inv α′ = inv α + 2 tan α (x1 + x2)/(z1 + z2)
+    negative; the inverse involute clipped α′ to ~0 and the error blamed an interference. The
+    limit is x1 + x2 > −(z1 + z2) inv α/(2 tan α) = −0.8190 for α = 20°, z1 + z2 = 40."""
+    import warnings
+
+    bad = GearPair(Gear(20, 3e-3, A20, -0.9, 0.02), Gear(20, 3e-3, A20, -0.9, 0.02))
+    limit = -40 * float(involute(A20)) / (2 * math.tan(A20))
+    assert limit == pytest.approx(-0.8190, abs=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the undercut warning
+        with pytest.raises(ValueError, match=r"x1 \+ x2 = -1.8 give inv α′ = .* must be > -0.819"):
+            check_pair(bad, undercut="warn")
+        # internal: the combination is x2 − x1
+        ring = GearPair(Gear(15, 3e-3, A20, 0.5, 0.02), Gear(80, 3e-3, A20, -1.0, 0.02, internal=True))
+        with pytest.raises(ValueError, match=r"x2 − x1 = -1.5 give inv α′"):
+            check_pair(ring, undercut="warn")
