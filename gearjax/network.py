@@ -304,17 +304,20 @@ class ToothFriction:
       :class:`gearjax.geometry.GearPair`; its gear 1 is the mesh's body `a` for an external mesh and
       the pinion (planet) for an internal one.
     - `face_width` [m]; `law`: :class:`gearjax.friction.ConstantFriction` or
-      :class:`gearjax.friction.MixedEHLFriction`; `sliding_scale` [m/s]: the smooth sign's width
-      (friction direction switches at the pitch point); keep it ≲ 1 % of the pitch-line speed (the
-      default 0.01 m/s suits ≳ 1 m/s): a wider one lowers the friction near the pitch point
-      (10 % of the pitch-line speed made the friction energy 7 % low on the micro-planetary stages).
+      :class:`gearjax.friction.MixedEHLFriction`; `sliding_scale` [m/s]: the smooth sign's width v₀
+      (friction direction switches at the pitch point). Default (None): 1 % of the largest nominal
+      sliding speed on the path of contact, max |ω₁ρ₁ − ω₂ρ₂| at its two ends (0.01 m/s if the mesh
+      does not turn), so the law stays as sharp at 0.1 m/s pitch-line speed as at 10 m/s. A wider
+      one lowers the friction near the pitch point (10 % of the pitch-line speed made the friction
+      energy 7 % low on the micro-planetary stages); a narrower one costs explicit steps (the law's
+      slope μF_n/v₀ acts as a damper).
     """
 
     mesh: str
     geometry: Any
     face_width: Any
     law: Any
-    sliding_scale: Any = 1e-2
+    sliding_scale: Any = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -1006,6 +1009,17 @@ def assemble(net: Network, **kwargs) -> GearTrainModel:
     return assemble_with_info(net, **kwargs)[0]
 
 
+def default_sliding_scale(geometry, omega_1, omega_2, fraction: float = 0.01, fallback: float = 0.01):
+    """Default width v₀ [m/s] of the smooth friction direction of one mesh: `fraction` of the
+    largest nominal sliding speed |ω₁ρ₁ − ω₂ρ₂| at the ends s_A, s_E of the path of contact
+    (ρ₁ = s, ρ₂ = L + gear2_side·s; ω the mesh-sense speeds [rad/s] relative to the mesh's frame),
+    or `fallback` [m/s] where that speed is 0 (a mesh that does not turn)."""
+    ends = jnp.stack([geometry.contact_start, geometry.contact_end])
+    vs = omega_1 * ends - omega_2 * (geometry.loa_length + geometry.gear2_side * ends)
+    v_max = jnp.max(jnp.abs(vs))
+    return jnp.where(v_max > 0, fraction * v_max, fallback)
+
+
 def _tooth_friction_family(net: Network, bodies: Mapping[str, Body], rot_row, T, mesh_geo):
     """The :class:`~gearjax.forces.tooth_friction.ToothFrictionFamily` of the network's friction
     entries: rotation rows, mesh senses, nominal speeds relative to the mesh's frame and the
@@ -1021,7 +1035,8 @@ def _tooth_friction_family(net: Network, bodies: Mapping[str, Body], rot_row, T,
         if tf.mesh not in index:
             raise ValueError(f"ToothFriction: unknown mesh {tf.mesh!r} (meshes: {sorted(index)}).")
         _check_number(tf.face_width, f"ToothFriction on {tf.mesh!r}: `face_width`", positive=True, unit="m")
-        _check_number(tf.sliding_scale, f"ToothFriction on {tf.mesh!r}: `sliding_scale`", positive=True, unit="m/s")
+        if tf.sliding_scale is not None:
+            _check_number(tf.sliding_scale, f"ToothFriction on {tf.mesh!r}: `sliding_scale`", positive=True, unit="m/s")
         if law is None:
             law = tf.law
         elif type(tf.law) is not type(law):
@@ -1038,8 +1053,14 @@ def _tooth_friction_family(net: Network, bodies: Mapping[str, Body], rot_row, T,
         s1.append(float(sense1)), s2.append(float(sense2))
         tan.append(t_vec @ (T[g1] - T[g2]))
         geo = tf.geometry
-        geos.append(geo if not hasattr(geo, "gear1") else contact_geometry(geo))
-        widths.append(_f(tf.face_width)), scales.append(_f(tf.sliding_scale))
+        geo = geo if not hasattr(geo, "gear1") else contact_geometry(geo)
+        geos.append(geo)
+        if tf.sliding_scale is None:
+            scales.append(default_sliding_scale(geo, sense1 * (_f(bodies[g1].speed) - om),
+                                                sense2 * (_f(bodies[g2].speed) - om)))
+        else:
+            scales.append(_f(tf.sliding_scale))
+        widths.append(_f(tf.face_width))
     return ToothFrictionFamily(
         mesh_index=[index[tf.mesh] for tf in net.tooth_friction],
         geometry=stack_contact_geometries(geos),

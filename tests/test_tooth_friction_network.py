@@ -75,3 +75,25 @@ def test_zero_mu_is_frictionless():
         qd = jnp.asarray(rng.normal(size=model.n_dofs) * 1e-2)
         t = float(rng.uniform(0, 1e-3))
         np.testing.assert_array_equal(generalised_force(model, t, q, qd), generalised_force(frictionless, t, q, qd))
+
+
+def test_default_sliding_scale_follows_the_sliding_speed():
+    """Found in review: the default width of the smooth friction direction was 0.01 m/s whatever
+    the speed (≈ 2 % of the sliding speed at 0.5 m/s pitch-line speed, 0.02 % at 50 m/s). It is now
+    1 % of the largest nominal sliding speed on the path, checked here by hand kinematics:
+    v_s = ω₁ρ₁ − ω₂ρ₂ with ρ₁ = s, ρ₂ = T1T2 − s; v_s = 0 at the pitch point."""
+    for w1 in (5.0, 150.0, -150.0):
+        net, pair, (r1, r2, _, _) = _pair_net(0.05, flank=1 if w1 > 0 else -1, w1=w1)
+        fam = nw.assemble(net).elements[0]
+        w, L = abs(w1), float(pair.line_of_action_length)
+        vs = lambda s: w * s - (w * r1 / r2) * (L - s)  # noqa: E731  (mesh-sense speeds, ω₂ = ω₁ r_b1/r_b2)
+        s_p = L * r1 / (r1 + r2)
+        assert vs(s_p) == pytest.approx(0.0, abs=1e-12 * w * L)
+        ref = 0.01 * max(abs(vs(float(pair.contact_start))), abs(vs(float(pair.contact_end))))
+        assert float(fam.sliding_scale[0]) == pytest.approx(ref, rel=1e-12)
+    # an explicit width is kept; a mesh that does not turn falls back to 0.01 m/s
+    net, _, _ = _pair_net(0.05)
+    net = nw.dataclasses.replace(net, tooth_friction=[nw.dataclasses.replace(net.tooth_friction[0], sliding_scale=0.3)])
+    assert float(nw.assemble(net).elements[0].sliding_scale[0]) == 0.3
+    net, _, _ = _pair_net(0.05, w1=0.0)
+    assert float(nw.assemble(net).elements[0].sliding_scale[0]) == 0.01
