@@ -3,10 +3,15 @@
 - The modules with the longest tests (mostly solver compilations of gradient checks) are scheduled
   first, so that with ``pytest -n 2`` the two workers do not end on a long test each other waits
   for. Order within a module is kept (module fixtures are set up once).
-- With ``GEARJAX_TEST_COMPILATION_CACHE=1`` the pytest-xdist workers share one JAX persistent
-  compilation cache, in a temporary directory made for the run and removed after it (about two
-  thirds of the suite's time is XLA compilation, and many programs are otherwise compiled once
-  per worker). It is off by default: two fresh-clone runs with it hung in an XLA computation.
+- The pytest-xdist workers share one JAX persistent compilation cache, in a temporary directory
+  made for the run and removed after it (about two thirds of the suite's time is XLA compilation,
+  and many programs are otherwise compiled once per worker); ``GEARJAX_TEST_COMPILATION_CACHE=0``
+  turns it off.
+- XLA's CPU runtime runs each program on one thread (``--xla_cpu_multi_thread_eigen=false``): two
+  fresh-clone runs had hung at 0 % CPU with the main thread waiting in ``block_until_ready`` on
+  a finished compilation, the symptom of the Eigen intra-op thread pool wedging that
+  PyAutoFit issue #1528 traced to this flag. With two workers on two cores the pool bought
+  nothing (each worker already has a core).
 - XLA compiles the tests' programs with LLVM's optimisation level 0
   (``--xla_backend_optimization_level=0``): the suite's compiled programs are small and short-lived,
   so optimising them costs more than it saves (the whole suite uses about a fifth less CPU time).
@@ -49,12 +54,12 @@ os.environ.setdefault("GEARJAX_CACHE_DIR", "off")
 # before JAX starts its CPU backend (it reads XLA_FLAGS then); xdist workers import this file too
 if os.environ.get("GEARJAX_TEST_XLA_OPT", "0") != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+if "xla_cpu_multi_thread_eigen" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
 
 
 def pytest_configure(config):
-    # off by default since two fresh-clone runs hung (0 % CPU, main thread in BlockUntilReady inside
-    # static_equilibrium, test_multistage.py) with the cache shared between the workers; "1" turns it on
-    if os.environ.get("GEARJAX_TEST_COMPILATION_CACHE", "0") == "0":
+    if os.environ.get("GEARJAX_TEST_COMPILATION_CACHE", "1") == "0":
         return
     if hasattr(config, "workerinput"):  # an xdist worker: the controller made the directory
         path = os.environ.get(_CACHE_ENV)
