@@ -457,10 +457,12 @@ def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: fl
     inv_w = math.tan(a0) - a0 + 2.0 * math.tan(a0) * x_sum / dz
     if not inv_w > 0:  # inv α′ ≤ 0: no operating pressure angle α′ > 0 (the inverse involute would clip to 0)
         combo = "x2 − x1" if pair.internal else "x1 + x2"
+        why = ("the pinion's teeth are too thick for the ring's tooth spaces" if pair.internal
+               else "the teeth are too thin to mesh")
         x_min = -dz * (math.tan(a0) - a0) / (2.0 * math.tan(a0))
         raise ValueError(f"{name}: profile shifts {combo} = {x_sum:.4g} give inv α′ = {inv_w:.4g} ≤ 0 (operating "
                          f"pressure angle of the zero-backlash mesh, inv α′ = inv α + 2 tan α ({combo})/{dz}): "
-                         f"the teeth are too thin to mesh at any centre distance; {combo} must be > {x_min:.4g}")
+                         f"{why} at any centre distance; {combo} must be > {x_min:.4g}")
     a_op = _finite(f"{name}.centre_distance", pair.centre_distance)
     if a_op <= 0:
         raise ValueError(f"{name}: operating centre distance {a_op} m ≤ 0")

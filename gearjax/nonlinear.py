@@ -176,7 +176,10 @@ def settling_period(points: ArrayLike, *, n_max: int = 8) -> int:
     from each quarter of the window to the next, and to below 3/4 of the first quarter's in the
     last); 0 if none. Needs 24 n points to test n. A transient that decays more slowly than the
     window is long would otherwise pass for quasi-periodic (its points do not repeat, and the 0–1
-    test reads a monotone drift as regular). Python-level (returns an int).
+    test reads a monotone drift as regular). A quasi-periodic orbit whose points drift along the
+    torus more slowly than the window (e.g. 0.3 of a turn in the window, nearing an extremum of the
+    output) can look the same: the points alone do not tell them apart, λ₁ does (< 0 for a
+    transient, ≈ 0 on a torus). Python-level (returns an int).
     """
     x = np.asarray(_as_2d(points))
     if not np.all(np.isfinite(x)):
@@ -338,9 +341,10 @@ def largest_lyapunov_exponent(
     Pass the simulated `model` (:class:`~gearjax.model.GearTrainModel`): the tangent vector's
     components along its free modes (:func:`gearjax.static.rigid_body_modes`, in position and
     velocity) are then removed M-orthogonally at the start and at every renormalisation, which
-    gives the exponent of the elastic motion (exact when the free modes carry only internal and
-    constant loads: no elastic force then moves them, Φ_RE = 0). A model without free modes is
-    unchanged by it.
+    gives the exponent of the elastic motion (exact when the free modes carry only elastic,
+    damping and constant loads, which neither move them nor depend on their speed; tooth friction
+    and a slip-dependent clutch torque do both, and the projection then leaves out their small
+    coupling). A model without free modes is unchanged by it.
 
     The period (`h` · `steps_per_period`) should be the forcing / mesh period so the Poincaré
     samples of a run line up, but any whole number of steps works for the exponent.
@@ -452,7 +456,8 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
 
     Without an exponent (`lyapunov` None) the rules are, in order: non-finite points →
     "transient/unknown"; :func:`period_n` finds n → "period-n"; the points still converge
-    (:func:`settling_period`) → "transient/unknown"; fewer than :data:`MIN_ZERO_ONE_POINTS` (300)
+    (:func:`settling_period`; this also catches a torus whose points drift more slowly than the
+    window, which the points alone cannot tell from a transient) → "transient/unknown"; fewer than :data:`MIN_ZERO_ONE_POINTS` (300)
     points, too few for a reliable 0–1 test → "non-periodic"; the 0–1 test K < `k_tol` →
     "quasi-periodic", K > `k_chaotic` → "chaotic" (Gottwald & Melbourne 2009: K near 0 regular,
     near 1 chaotic), else "transient/unknown". `atol` goes to :func:`period_n`.
@@ -463,7 +468,8 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
     1. non-finite points or λ₁ → "transient/unknown";
     2. λ₁ > `lyap_tol` → "chaotic" (sensitive dependence on initial conditions);
     3. :func:`period_n` finds n ≥ 1 (`rtol`, `n_max`, `atol`) → "period-n";
-    4. the points still converge (:func:`settling_period`) → "transient/unknown";
+    4. λ₁ < −`lyap_tol` and the points still converge (:func:`settling_period`) →
+       "transient/unknown";
     5. |λ₁| ≤ `lyap_tol` (and, with `use_zero_one`, the 0–1 test K < `k_tol`) → "quasi-periodic";
     6. otherwise (λ₁ < −`lyap_tol` but the points do not repeat: the run has not settled yet, or the
        period exceeds `n_max`, or the 0–1 test disagrees) → "transient/unknown".
@@ -483,7 +489,9 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
             return Motion(f"period-{n}", n, nan, nan)
         ns = settling_period(p)
         if ns:
-            return Motion("transient/unknown", 0, nan, nan, f"still settling towards period-{ns}")
+            return Motion("transient/unknown", 0, nan, nan,
+                          f"still settling towards period-{ns} (or drifting more slowly than the window "
+                          "is long; a Lyapunov exponent tells them apart)")
         if p.shape[0] < MIN_ZERO_ONE_POINTS:
             return Motion("non-periodic", 0, nan, nan,
                           f"no period ≤ {min(int(n_max), p.shape[0] - 1)}; {p.shape[0]} points are too few for the "
@@ -505,7 +513,9 @@ def classify_motion(points: ArrayLike, lyapunov: ArrayLike | None, *, lyap_tol: 
     n = int(period_n(p, rtol, n_max=n_max, atol=atol))
     if n > 0:
         return Motion(f"period-{n}", n, lam, nan)
-    ns = settling_period(p)
+    # a torus (λ₁ ≈ 0) drifting slowly near an extremum can look like a transient: only a decaying
+    # motion is tested for settling
+    ns = settling_period(p) if lam < -lyap_tol else 0
     if ns:
         return Motion("transient/unknown", 0, lam, nan, f"still settling towards period-{ns}")
     if abs(lam) <= lyap_tol:

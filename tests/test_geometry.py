@@ -244,5 +244,5 @@ def test_too_negative_profile_shift_sum_is_named():
             check_pair(bad, undercut="warn")
         # internal: the combination is x2 − x1
         ring = GearPair(Gear(15, 3e-3, A20, 0.5, 0.02), Gear(80, 3e-3, A20, -1.0, 0.02, internal=True))
-        with pytest.raises(ValueError, match=r"x2 − x1 = -1.5 give inv α′"):
+        with pytest.raises(ValueError, match=r"x2 − x1 = -1.5 give inv α′ .* too thick for the ring"):
             check_pair(ring, undercut="warn")

@@ -240,7 +240,13 @@ def test_classify_settling_and_too_few_points():
     assert classify_motion(torus[:MIN_ZERO_ONE_POINTS], None).label == "quasi-periodic"
     m = classify_motion(torus[:100], None)
     assert (m.label, m.n) == ("non-periodic", 0) and math.isnan(m.k01), m
-    # the 0-1 test itself, at 100 points, reads rotations as chaotic often enough to refuse it
+    # a slowly drifting torus looks like a transient from its points alone; with λ₁ ≈ 0 it is not
+    # tested for settling (0.3 of a turn in the window)
+    drift = np.cos(2 * math.pi * 1e-3 * k[:300] + math.pi / 2)
+    assert settling_period(drift) == 1
+    assert classify_motion(drift, 0.0, lyap_tol=1e-3, use_zero_one=False).label == "quasi-periodic"
+    assert classify_motion(drift, -1.0, lyap_tol=1e-3).label == "transient/unknown"
+    # why the threshold (zero_one_test itself): at 100 points rotations read as chaotic too often
     rng = np.random.default_rng(1)
     n_chaotic = 0
     for _ in range(20):
@@ -251,20 +257,24 @@ def test_classify_settling_and_too_few_points():
 
 
 def test_lyapunov_with_a_free_rigid_body_mode():
-    """Two inertias joined by a damped mesh turn freely as a whole. Without the model the tangent
+    """Two gears (inertias J₁, J₂, base radii r₁ ≠ r₂, angles in rad: unequal solver scales) joined
+    by a damped mesh δ = r₁θ₁ + r₂θ₂ turn freely as a whole. Without the model the tangent
     vector's rigid velocity component grows the estimate like ln(t)/t > 0 for a motion that decays;
-    with `model=` the free mode is projected out and λ₁ is the elastic mode's decay rate
-    −c(1/m₁ + 1/m₂)/2 (Re of the eigenvalues of δ'' + c μ⁻¹ δ' + k μ⁻¹ δ = 0)."""
-    m1, m2, k, c = 1.0, 2.0, 1.0e6, 30.0
-    model = _model([[m1, 0.0], [0.0, m2]], np.zeros((2, 2)), [[1.0, -1.0]], k_mean=k, mesh_damping=c,
-                   dof_labels=["a", "b"])
+    with `model=` the free mode is projected out and λ₁ is the mesh mode's decay rate −c μ⁻¹/2,
+    μ⁻¹ = r₁²/J₁ + r₂²/J₂ (Re of the eigenvalues of δ'' + c μ⁻¹ δ' + k μ⁻¹ δ = 0)."""
+    j1, j2, r1, r2, k, c = 1e-3, 4e-3, 0.05, 0.1, 1.0e6, 30.0
+    model = _model([[j1, 0.0], [0.0, j2]], np.zeros((2, 2)), [[r1, r2]], k_mean=k, mesh_damping=c,
+                   dof_labels=["a", "b"], dof_units=["rad", "rad"])
     system = make_system(model)
-    inv_mu = 1 / m1 + 1 / m2
+    s = np.asarray(system.scales.q_scale)
+    assert s[0] == pytest.approx(2 * s[1])  # the scaling S⁻¹QS matters
+    inv_mu = r1**2 / j1 + r2**2 / j2
     wn = math.sqrt(k * inv_mu)
     T = 1.37 * 2 * math.pi / wn
     sp = 64
-    y0 = jnp.array([1e-6, -1e-6, 0.0, 0.0])
-    kw = dict(h=T / sp, steps_per_period=sp, n_periods=400)
+    y0 = jnp.array([1e-6 / r1, 0.0, 0.0, 0.0])
+    # a generic tangent vector (all ones happens to be M-orthogonal to the rigid mode here)
+    kw = dict(h=T / sp, steps_per_period=sp, n_periods=400, v0=jnp.array([1.0, 0.3, -0.7, 0.5]))
     lam_free = float(largest_lyapunov_exponent(system, y0, **kw))
     lam = float(largest_lyapunov_exponent(system, y0, model=model, **kw))
     ref = -0.5 * c * inv_mu

@@ -656,7 +656,7 @@ def add_subcommands(sub) -> None:
 
     p = sub.add_parser("bifurcation", help="bifurcation diagram: Poincaré points and motion type over a swept "
                                            "speed, ω_h or damping ratio (Ω for the backlash oscillator)")
-    _common_args(p, periods=100, transient=300)
+    _common_args(p, periods=300, transient=300)  # 300 Poincaré points: enough for the 0–1 test
     p.add_argument("--samples", type=int, default=4,
                    help="samples per period integrated and saved (default 4; the Poincaré point is the first)")
     p.add_argument("--output", metavar="LABEL", help="the sampled output: a dof label, qdot:LABEL or a mesh label "
