@@ -29,7 +29,7 @@ RMS dynamic transmission error of every mesh (:func:`gearjax.analysis.rms_dte`) 
 label, ``qdot:LABEL``, or a mesh label: the mesh deflection) and the motion type of
 :func:`gearjax.nonlinear.classify_motion` (period-n with the tolerance ``--rtol`` × spread +
 ``--atol``; points still converging: transient; otherwise the 0–1 test of Gottwald & Melbourne
-2009 from 300 Poincaré points (``--periods 300`` or more), "non-periodic" with fewer).
+2009 from 300 Poincaré points (the default ``--periods``), "non-periodic" with fewer).
 """
 
 from __future__ import annotations
