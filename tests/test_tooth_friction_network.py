@@ -97,3 +97,21 @@ def test_default_sliding_scale_follows_the_sliding_speed():
     assert float(nw.assemble(net).elements[0].sliding_scale[0]) == 0.3
     net, _, _ = _pair_net(0.05, w1=0.0)
     assert float(nw.assemble(net).elements[0].sliding_scale[0]) == 0.01
+
+
+def test_default_sliding_scale_is_converged_at_low_speed():
+    """At 5 rad/s (pitch-line speed 0.14 m/s) the old fixed width 0.01 m/s made the mesh
+    deflection's peak-to-peak 21 % smaller than a 5× sharper friction switch (v₀ = 1e-4 m/s); the
+    default (1 % of the largest sliding speed, here 5.7e-4 m/s) is within 1 % of it."""
+    from gearjax.solve import simulate
+
+    def ptp(v0):
+        net, _, _ = _pair_net(0.05, w1=5.0)
+        tf = nw.dataclasses.replace(net.tooth_friction[0], sliding_scale=v0)
+        model = nw.assemble(nw.dataclasses.replace(net, tooth_friction=[tf]))
+        r = simulate(model, n_periods=8, n_transient=40, saveat="dense", n_per_period=64)
+        return float(np.ptp(np.asarray(r.mesh_deflection[:, 0])))
+
+    sharp = ptp(1e-4)
+    assert ptp(None) == pytest.approx(sharp, rel=0.01)
+    assert ptp(0.01) < 0.85 * sharp
