@@ -452,7 +452,8 @@ def spectrum(
 
 
 def mesh_order_peaks(freqs: ArrayLike, amplitude: ArrayLike, mesh_frequency: float, *, n_peaks: int = 8,
-                     max_denominator: int = 8, rel_floor: float = 1e-3, tol: float = 1e-3) -> list[dict]:
+                     max_denominator: int = 8, rel_floor: float = 1e-3, tol: float = 1e-3,
+                     window: str | None = None, leak_ratio: float = 0.05) -> list[dict]:
     """The largest peaks of a single-sided spectrum (from :func:`spectrum`), each labelled with its
     order of the mesh frequency f_m [Hz]: the order f/f_m as the nearest fraction p/q with
     q ≤ `max_denominator` when within `tol` (relative to the order), so harmonics read "2", a
@@ -461,8 +462,15 @@ def mesh_order_peaks(freqs: ArrayLike, amplitude: ArrayLike, mesh_frequency: flo
 
     Peaks are local maxima (0 Hz left out) above `rel_floor` × the largest one, largest first, at
     most `n_peaks`. Each is {"frequency_Hz", "amplitude", "order" (float), "label" ("p/q" or
-    None)}. With a whole number of mesh periods sampled (``saveat="dense"``) harmonic lines fall
-    on bins exactly (:func:`spectrum`); the order resolution is then 1/(periods sampled).
+    None), "leaked" (bool)}. With a whole number of mesh periods sampled (``saveat="dense"``) a
+    line at a whole-period frequency falls on one bin (:func:`spectrum`); the order resolution is
+    then 1/(periods sampled), and every bin's order is itself a fraction k/periods. A peak is
+    therefore labelled only when it is a line on its bin: with `window` None (as given to
+    :func:`spectrum`) its neighbours are below `leak_ratio` × its height; with ``"hann"`` (an
+    on-bin line has both neighbours at exactly half its height) they differ by less than
+    `leak_ratio` × its height. Otherwise it is a leaked line (a frequency between bins: a transient
+    or an incommensurate component), flagged ``leaked`` and unlabelled, which a few sampled periods
+    would otherwise read as a subharmonic "k/periods".
     """
     from fractions import Fraction
 
@@ -474,6 +482,10 @@ def mesh_order_peaks(freqs: ArrayLike, amplitude: ArrayLike, mesh_frequency: flo
         raise ValueError(f"`mesh_frequency` must be a finite frequency > 0 [Hz]; got {mesh_frequency}")
     if not (isinstance(max_denominator, int) and max_denominator >= 1):
         raise ValueError(f"`max_denominator` must be an integer ≥ 1; got {max_denominator!r}")
+    if window not in (None, "hann"):
+        raise ValueError(f"`window` must be None or 'hann' (as given to spectrum); got {window!r}")
+    if not (0.0 < leak_ratio < 0.5):
+        raise ValueError(f"`leak_ratio` must be in (0, 0.5); got {leak_ratio!r}")
     inner = np.arange(1, len(a))
     left = a[inner - 1]
     right = np.append(a[2:], -np.inf)[: len(inner)]
@@ -485,8 +497,15 @@ def mesh_order_peaks(freqs: ArrayLike, amplitude: ArrayLike, mesh_frequency: flo
     out = []
     for i in cand:
         order = f[i] / mesh_frequency
+        nb_left = a[i - 1] if i > 1 else 0.0  # bin 0 is the mean, not a neighbour of the line
+        nb_right = a[i + 1] if i + 1 < len(a) else 0.0
+        if window is None:
+            leaked = max(nb_left, nb_right) > leak_ratio * a[i]
+        else:
+            leaked = abs(nb_left - nb_right) > leak_ratio * a[i]
         frac = Fraction(order).limit_denominator(max_denominator)
-        close = abs(float(frac) - order) <= tol * max(order, 1e-300) and frac > 0
+        close = abs(float(frac) - order) <= tol * max(order, 1e-300) and frac > 0 and not leaked
         label = (f"{frac.numerator}" if frac.denominator == 1 else f"{frac.numerator}/{frac.denominator}") if close else None
-        out.append({"frequency_Hz": float(f[i]), "amplitude": float(a[i]), "order": float(order), "label": label})
+        out.append({"frequency_Hz": float(f[i]), "amplitude": float(a[i]), "order": float(order), "label": label,
+                    "leaked": bool(leaked)})
     return out

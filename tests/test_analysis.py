@@ -97,6 +97,23 @@ def test_mesh_order_peaks_label_harmonics_subharmonics_and_incommensurate_lines(
     got = [(p["label"], round(p["amplitude"], 9)) for p in peaks]
     assert got == [("1", 1.0), ("2", 0.4), ("1/2", 0.2), (None, 0.05)]  # 27/40 is not p/q with q ≤ 4
     assert peaks[3]["order"] == pytest.approx(27 / 40)
+    assert not any(p["leaked"] for p in peaks)
+    # found in review: over 8 periods every bin's order is k/8, so a line between bins (order 0.53,
+    # e.g. a decaying natural vibration) was labelled "1/2", a subharmonic; it is now a leaked line
+    t8 = np.arange(n_per * 8) * dt
+    x8 = np.sin(2 * np.pi * fm * t8) + 0.3 * np.sin(2 * np.pi * 0.53 * fm * t8)
+    f8, a8 = spectrum(x8, dt)
+    pk = {p["order"]: p for p in mesh_order_peaks(f8, a8, fm)}
+    assert pk[1.0]["label"] == "1" and not pk[1.0]["leaked"]
+    assert pk[0.5]["label"] is None and pk[0.5]["leaked"]
+    # a genuine subharmonic over 8 periods keeps its label, with or without a Hann window
+    x8 = np.sin(2 * np.pi * fm * t8) + 0.3 * np.sin(2 * np.pi * 0.5 * fm * t8)
+    for window in (None, "hann"):
+        f8, a8 = spectrum(x8, dt, window=window)
+        pk = {p["order"]: p for p in mesh_order_peaks(f8, a8, fm, window=window)}
+        assert (pk[0.5]["label"], pk[1.0]["label"]) == ("1/2", "1"), window
+    with pytest.raises(ValueError, match="window"):
+        mesh_order_peaks(f8, a8, fm, window="hamming")
     with pytest.raises(ValueError, match="mesh_frequency"):
         mesh_order_peaks(f, a, -1.0)
     from gearjax.plot import spectrum_figure
