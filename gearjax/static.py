@@ -284,10 +284,14 @@ def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
             kt = kmat + v.T @ (k[:, None] * v) + proj + reg
             return jnp.linalg.solve(kt, f0 - v.T @ (k * e))
 
-        qinit = jax.vmap(linear_guess)(ts)
+        qinit = jax.lax.map(linear_guess, ts)
     else:
         qinit = jnp.broadcast_to(jnp.asarray(q0, dtype=float), (ts.shape[0], model.n_dofs))
-    q, it, res, done = jax.vmap(solve_at)(ts, qinit)
+    # lax.map, not vmap: a batched LU (jaxlib's CPU getrf splits a batch over XLA's intra-op thread
+    # pool and blocks for it) deadlocked at 0 % CPU when two such solves ran at once on a 2-core
+    # machine (jax 0.10.2; all pool threads waiting in ParallelBatchMap). One time point at a time
+    # keeps every LU unbatched; each Newton loop also stops at its own iteration count.
+    q, it, res, done = jax.lax.map(lambda a: solve_at(*a), (ts, qinit))
     e, _ = transmission_error(model, ts)
     delta = q @ v.T + e
     # the mesh family's own drive and back flanks (a translational model's back line V' is not −V)

@@ -7,11 +7,10 @@
   made for the run and removed after it (about two thirds of the suite's time is XLA compilation,
   and many programs are otherwise compiled once per worker); ``GEARJAX_TEST_COMPILATION_CACHE=0``
   turns it off.
-- XLA's CPU runtime runs each program on one thread (``--xla_cpu_multi_thread_eigen=false``): two
-  fresh-clone runs had hung at 0 % CPU with the main thread waiting in ``block_until_ready`` on
-  a finished compilation, the symptom of the Eigen intra-op thread pool wedging that
-  PyAutoFit issue #1528 traced to this flag. With two workers on two cores the pool bought
-  nothing (each worker already has a core).
+- Runs that hung at 0 % CPU in ``static_equilibrium`` (test_multistage.py) were not the cache:
+  native stacks (gdb) showed every XLA intra-op pool thread blocked in jaxlib's batched-LU
+  ``ParallelBatchMap``; the static solve now maps its time points one by one (see
+  ``gearjax/static.py``), and a test still running after 5 minutes dumps its Python stacks.
 - XLA compiles the tests' programs with LLVM's optimisation level 0
   (``--xla_backend_optimization_level=0``): the suite's compiled programs are small and short-lived,
   so optimising them costs more than it saves (the whole suite uses about a fifth less CPU time).
@@ -54,8 +53,6 @@ os.environ.setdefault("GEARJAX_CACHE_DIR", "off")
 # before JAX starts its CPU backend (it reads XLA_FLAGS then); xdist workers import this file too
 if os.environ.get("GEARJAX_TEST_XLA_OPT", "0") != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
-if "xla_cpu_multi_thread_eigen" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
 
 
 def pytest_configure(config):
