@@ -242,6 +242,18 @@ class GearPair(eqx.Module):
         return 0.5 * self.module * dz
 
     @property
+    def operating_involute(self):
+        """inv α′ [rad] of the zero-backlash mesh (see :attr:`operating_pressure_angle`); ≤ 0 when the
+        profile shifts are too negative for any operating pressure angle."""
+        g1, g2 = self.gear1, self.gear2
+        a0 = self.pressure_angle
+        if self.internal:
+            num, den = g2.profile_shift - g1.profile_shift, g2.teeth - g1.teeth
+        else:
+            num, den = g2.profile_shift + g1.profile_shift, g2.teeth + g1.teeth
+        return involute(a0) + 2.0 * jnp.tan(a0) * num / den
+
+    @property
     def operating_pressure_angle(self):
         """inv α′ = inv α + 2 tan α (x₂ ± x₁)/(z₂ ± z₁): + external, − internal (x₂ − x₁)/(z₂ − z₁).
 
@@ -249,13 +261,7 @@ class GearPair(eqx.Module):
         s(r) = 2r(s/2r_ref + inv α − inv α_r) (external: ISO 21771 eq. for inv α_wt; internal: the
         ring space e₂ = m(π/2 + 2x₂ tan α) plays the part of a tooth, giving
         2(inv α′ − inv α)(z₂ − z₁) = 4 tan α (x₂ − x₁))."""
-        g1, g2 = self.gear1, self.gear2
-        a0 = self.pressure_angle
-        if self.internal:
-            num, den = g2.profile_shift - g1.profile_shift, g2.teeth - g1.teeth
-        else:
-            num, den = g2.profile_shift + g1.profile_shift, g2.teeth + g1.teeth
-        return inverse_involute(involute(a0) + 2.0 * jnp.tan(a0) * num / den)
+        return inverse_involute(self.operating_involute)
 
     @property
     def centre_distance(self):
@@ -451,11 +457,11 @@ def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: fl
         raise ValueError(f"{name}: module mismatch gear1 {_fl(g1.module)} m vs gear2 {_fl(g2.module)} m")
     if abs(_fl(g1.pressure_angle) - _fl(g2.pressure_angle)) > 1e-12:
         raise ValueError(f"{name}: pressure_angle mismatch {_fl(g1.pressure_angle)} vs {_fl(g2.pressure_angle)} rad")
-    a0 = _fl(g1.pressure_angle)
-    sgn, dz = (-1, g2.teeth - g1.teeth) if pair.internal else (1, g2.teeth + g1.teeth)
-    x_sum = _fl(g2.profile_shift) + sgn * _fl(g1.profile_shift)
-    inv_w = math.tan(a0) - a0 + 2.0 * math.tan(a0) * x_sum / dz
-    if not inv_w > 0:  # inv α′ ≤ 0: no operating pressure angle α′ > 0 (the inverse involute would clip to 0)
+    inv_w = _fl(pair.operating_involute)
+    if not inv_w > 0:  # no operating pressure angle α′ > 0 (the inverse involute would clip to 0)
+        a0 = _fl(g1.pressure_angle)
+        sgn, dz = (-1, g2.teeth - g1.teeth) if pair.internal else (1, g2.teeth + g1.teeth)
+        x_sum = _fl(g2.profile_shift) + sgn * _fl(g1.profile_shift)
         combo = "x2 − x1" if pair.internal else "x1 + x2"
         why = ("the pinion's teeth are too thick for the ring's tooth spaces" if pair.internal
                else "the teeth are too thin to mesh")
