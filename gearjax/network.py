@@ -1009,13 +1009,13 @@ def assemble(net: Network, **kwargs) -> GearTrainModel:
     return assemble_with_info(net, **kwargs)[0]
 
 
-def default_sliding_scale(geometry, omega_1, omega_2, fraction: float = 0.01, fallback: float = 0.01):
+def _default_sliding_scale(geometry, omega_1, omega_2, fraction: float = 0.01, fallback: float = 0.01):
     """Default width v₀ [m/s] of the smooth friction direction of one mesh: `fraction` of the
     largest nominal sliding speed |ω₁ρ₁ − ω₂ρ₂| at the ends s_A, s_E of the path of contact
-    (ρ₁ = s, ρ₂ = L + gear2_side·s; ω the mesh-sense speeds [rad/s] relative to the mesh's frame),
-    or `fallback` [m/s] where that speed is 0 (a mesh that does not turn)."""
-    ends = jnp.stack([geometry.contact_start, geometry.contact_end])
-    vs = omega_1 * ends - omega_2 * (geometry.loa_length + geometry.gear2_side * ends)
+    (arms from :meth:`~gearjax.friction.ContactGeometry.arms`; ω the mesh-sense speeds [rad/s]
+    relative to the mesh's frame), or `fallback` [m/s] where that speed is 0 (a mesh that does not turn)."""
+    rho_1, rho_2 = geometry.arms(jnp.stack([geometry.contact_start, geometry.contact_end]))
+    vs = omega_1 * rho_1 - omega_2 * rho_2
     v_max = jnp.max(jnp.abs(vs))
     return jnp.where(v_max > 0, fraction * v_max, fallback)
 
@@ -1056,7 +1056,7 @@ def _tooth_friction_family(net: Network, bodies: Mapping[str, Body], rot_row, T,
         geo = geo if not hasattr(geo, "gear1") else contact_geometry(geo)
         geos.append(geo)
         if tf.sliding_scale is None:
-            scales.append(default_sliding_scale(geo, sense1 * (_f(bodies[g1].speed) - om),
+            scales.append(_default_sliding_scale(geo, sense1 * (_f(bodies[g1].speed) - om),
                                                 sense2 * (_f(bodies[g2].speed) - om)))
         else:
             scales.append(_f(tf.sliding_scale))
