@@ -299,6 +299,7 @@ def bifurcation_oscillator(args, cfg, src) -> int:
     each period) and the motion type per Ω (:func:`gearjax.cli.sweep.classify_points`, as for
     stages), along the continuation (module docstring; `--rtol`, `--atol`, `--samples` are checked
     by the caller)."""
+    from .. import nonlinear
     from .sweep import classify_points
 
     out, p, om, runs, inputs, wall = _continuations(args, cfg, n_per_period=args.samples, label="bifurcation")
@@ -307,7 +308,7 @@ def bifurcation_oscillator(args, cfg, src) -> int:
                                       "directions": list(runs), "wall_sweep_s": wall}
     for d, r in runs.items():
         pts = np.asarray(r["sweep"].poincare("q", 0))
-        atol = 1e-6 * max(float(np.max(np.abs(pts))), 1e-300) if args.atol is None else float(args.atol)
+        atol = nonlinear.PERIOD_ATOL * max(float(np.max(np.abs(pts))), 1e-300) if args.atol is None else float(args.atol)
         kinds = [m["type"] for m in classify_points(pts, rtol=args.rtol, atol=atol)]
         arrays[f"{d}_poincare"] = pts
         arrays[f"{d}_status"] = r["status"]

@@ -585,9 +585,11 @@ def cmd_bifurcation(args) -> int:
         return bifurcation_oscillator(args, *osc)
     out, model, _, values, _, res, facts = run_sweep(args, saveat="dense", n_per_period=args.samples,
                                                      check=lambda m: _output_signal(m, args.output))
+    from .. import nonlinear
+
     output, signal = _output_signal(model, args.output)
     points = signal(res)[:, ::args.samples]  # (S, periods): the sample at the start of each period
-    atol = args.atol if args.atol is not None else 1e-6 * float(np.nanmax(np.abs(points)) or 1.0)
+    atol = args.atol if args.atol is not None else nonlinear.PERIOD_ATOL * float(np.nanmax(np.abs(points)) or 1.0)
     motions = classify_points(points, rtol=args.rtol, atol=atol)
     types = [m["type"] for m in motions]
     np.savez(out / "bifurcation.npz", values=values, poincare=points, motion=np.array(types),
