@@ -19,8 +19,8 @@
   tests assert against tolerances far above that, and must pass at both levels. Set
   ``GEARJAX_TEST_XLA_OPT=default`` to compile as a user's program is compiled.
 - XLA's elemental fusion emitters (``--xla_cpu_use_fusion_emitters=false``) were measured and are
-  not used. At level 0 they cut the suite from 773 s to 594 s here, but that combination
-  miscompiles: the reverse-mode gradient of an adaptive run (test_solve.py's forward-vs-reverse
+  not used. At level 0 they cut the suite from 773 s to 594 s here, but that combination is not
+  round-off-equal to the default: the reverse-mode gradient of an adaptive run (test_solve.py's forward-vs-reverse
   check) moved by 1.4e-6 relative and scattered by 1e-6 under 1e-13 changes of its input, while
   the same program at level 0 alone, at the default level, or with the elemental emitters at
   level 1 gives a smooth derivative equal to forward mode to 1e-14. At level 1 they saved only 7 %
