@@ -162,7 +162,7 @@ def check_swept_leaves(base, params, wh: float, mu: float, where=WHERE) -> None:
 # classification
 # --------------------------------------------------------------------------------------------
 def classify(x: np.ndarray, lam: float | None, *, rtol: float, atol: float, lyap_tol: float) -> dict:
-    if np.max(np.ptp(x, axis=0)) < 10 * atol:  # every point within 10 atol: period-1 at this resolution
+    if nonlinear.spread_within_atol(x, atol):  # every point within 10 atol: period-1 at this resolution
         return {"type": "period-1", "n": 1, "note": "spread < 10 atol"}
     atol_v = jnp.full(x.shape[1], atol)
     n = int(nonlinear.period_n(x, rtol, atol=atol_v))

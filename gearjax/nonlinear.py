@@ -52,6 +52,8 @@ __all__ = [
     "classify_motion",
     "PERIOD_ATOL",
     "MIN_ZERO_ONE_POINTS",
+    "PERIOD_ONE_SPREAD",
+    "spread_within_atol",
 ]
 
 
@@ -123,6 +125,19 @@ PERIOD_ATOL = 1e-6
 #: (0.02, 0.49), and the logistic map at r ∈ (3.9, 4): at 100 points 9 of 20 rotations gave
 #: K > 0.7 ("chaotic"), at 200 3 of 60, at 250 and 300 none of 60 and 100.
 MIN_ZERO_ONE_POINTS = 300
+
+#: A Poincaré set whose whole spread is below this many absolute tolerances is period-1 at that
+#: resolution (:func:`spread_within_atol`).
+PERIOD_ONE_SPREAD = 10.0
+
+
+def spread_within_atol(points, atol: float) -> bool:
+    """True when `points` (N,) or (N, d) are finite and every component's spread (max − min over
+    the N points) is below :data:`PERIOD_ONE_SPREAD` × `atol`: period-1 at the resolution of an
+    absolute tolerance. Used before :func:`period_n`, whose tolerance grows with the spread and
+    would read a residual transient far below `atol` as aperiodic. Concrete values (numpy)."""
+    p = np.asarray(points, dtype=float)
+    return bool(p.size and np.all(np.isfinite(p)) and np.max(np.ptp(p, axis=0)) < PERIOD_ONE_SPREAD * atol)
 
 
 def _as_2d(points) -> Array:

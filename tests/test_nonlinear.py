@@ -283,3 +283,22 @@ def test_lyapunov_with_a_free_rigid_body_mode():
     np.testing.assert_allclose(lam, ref, rtol=1e-3)
     with pytest.raises(ValueError, match="dofs"):
         largest_lyapunov_exponent(system, y0, model=kahraman_singh(), **kw)
+
+
+def test_spread_within_atol_is_the_period_one_band():
+    """One rule for the sweep CLI and the two-speed example: every component's spread below
+    10 atol is period-1 at that resolution; a wider component, a NaN or no points are not."""
+    from gearjax.nonlinear import PERIOD_ONE_SPREAD, spread_within_atol
+
+    assert PERIOD_ONE_SPREAD == 10.0
+    rng = np.random.default_rng(1)
+    base = 1.0 + 0.5e-6 * rng.uniform(size=(50, 2))  # spread just under 5e-7 per component
+    assert spread_within_atol(base, 1e-7)
+    assert not spread_within_atol(base, 4e-8)  # 10 × 4e-8 = 4e-7 < spread
+    wide = base.copy()
+    wide[:, 1] += np.linspace(0.0, 2e-6, 50)  # one component drifts past 10 atol
+    assert spread_within_atol(wide[:, 0], 1e-7) and not spread_within_atol(wide, 1e-7)
+    bad = base.copy()
+    bad[3, 0] = np.nan
+    assert not spread_within_atol(bad, 1.0)
+    assert not spread_within_atol(np.zeros((0, 2)), 1.0)

@@ -516,13 +516,13 @@ def _output_signal(model, output: str | None):
 
 def classify_points(points: np.ndarray, *, rtol: float, atol: float) -> list[dict]:
     """Motion type per value (rows of `points` (S, P)) by :func:`gearjax.nonlinear.classify_motion`
-    without a Lyapunov exponent; a lane whose points all lie within 10 `atol` is period-1 (the
-    tolerance relative to the spread would otherwise read a residual transient as aperiodic)."""
+    without a Lyapunov exponent; a lane whose points all lie within 10 `atol` is period-1
+    (:func:`gearjax.nonlinear.spread_within_atol`)."""
     from .. import nonlinear
 
     out = []
     for p in points:
-        if np.all(np.isfinite(p)) and np.ptp(p) < 10 * atol:
+        if nonlinear.spread_within_atol(p, atol):
             out.append({"type": "period-1", "n": 1, "zero_one_K": None})
             continue
         m = nonlinear.classify_motion(p, None, rtol=rtol, atol=atol)
