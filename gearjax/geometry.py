@@ -242,15 +242,20 @@ class GearPair(eqx.Module):
         return 0.5 * self.module * dz
 
     @property
+    def shift_and_teeth_sums(self):
+        """(x₂ + x₁, z₂ + z₁) for an external pair, (x₂ − x₁, z₂ − z₁) for an internal one: the sums
+        of the operating-pressure-angle relation (:attr:`operating_pressure_angle`)."""
+        g1, g2 = self.gear1, self.gear2
+        if self.internal:
+            return g2.profile_shift - g1.profile_shift, g2.teeth - g1.teeth
+        return g2.profile_shift + g1.profile_shift, g2.teeth + g1.teeth
+
+    @property
     def operating_involute(self):
         """inv α′ [rad] of the zero-backlash mesh (see :attr:`operating_pressure_angle`); ≤ 0 when the
         profile shifts are too negative for any operating pressure angle."""
-        g1, g2 = self.gear1, self.gear2
         a0 = self.pressure_angle
-        if self.internal:
-            num, den = g2.profile_shift - g1.profile_shift, g2.teeth - g1.teeth
-        else:
-            num, den = g2.profile_shift + g1.profile_shift, g2.teeth + g1.teeth
+        num, den = self.shift_and_teeth_sums
         return involute(a0) + 2.0 * jnp.tan(a0) * num / den
 
     @property
@@ -460,8 +465,8 @@ def check_pair(pair: GearPair, *, name: str = "pair", min_tip_thickness_coef: fl
     inv_w = _fl(pair.operating_involute)
     if not inv_w > 0:  # no operating pressure angle α′ > 0 (the inverse involute would clip to 0)
         a0 = _fl(g1.pressure_angle)
-        sgn, dz = (-1, g2.teeth - g1.teeth) if pair.internal else (1, g2.teeth + g1.teeth)
-        x_sum = _fl(g2.profile_shift) + sgn * _fl(g1.profile_shift)
+        x_sum, dz = pair.shift_and_teeth_sums
+        x_sum = _fl(x_sum)
         combo = "x2 − x1" if pair.internal else "x1 + x2"
         why = ("the pinion's teeth are too thick for the ring's tooth spaces" if pair.internal
                else "the teeth are too thin to mesh")
