@@ -54,6 +54,7 @@ __all__ = [
     "MIN_ZERO_ONE_POINTS",
     "PERIOD_ONE_SPREAD",
     "spread_within_atol",
+    "points_atol",
 ]
 
 
@@ -129,6 +130,15 @@ MIN_ZERO_ONE_POINTS = 300
 #: A Poincaré set whose whole spread is below this many absolute tolerances is period-1 at that
 #: resolution (:func:`spread_within_atol`).
 PERIOD_ONE_SPREAD = 10.0
+
+
+def points_atol(points) -> float:
+    """One absolute tolerance for a whole set of Poincaré points (any shape): :data:`PERIOD_ATOL` ×
+    the largest finite |p| (× 1 where there is none), for :func:`spread_within_atol` and a scalar
+    `atol` of :func:`classify_motion`. Concrete values (numpy)."""
+    p = np.abs(np.asarray(points, dtype=float))
+    scale = float(np.max(p, initial=0.0, where=np.isfinite(p)))
+    return PERIOD_ATOL * (scale if scale > 0 else 1.0)
 
 
 def spread_within_atol(points, atol: float) -> bool:

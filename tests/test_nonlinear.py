@@ -302,3 +302,8 @@ def test_spread_within_atol_is_the_period_one_band():
     bad[3, 0] = np.nan
     assert not spread_within_atol(bad, 1.0)
     assert not spread_within_atol(np.zeros((0, 2)), 1.0)
+    # the CLI's default tolerance for a set of points: PERIOD_ATOL × the largest finite |p|
+    from gearjax.nonlinear import PERIOD_ATOL, points_atol
+
+    assert points_atol(bad) == pytest.approx(PERIOD_ATOL * np.nanmax(np.abs(bad)), rel=1e-15)
+    assert points_atol(np.zeros(4)) == PERIOD_ATOL and points_atol(np.full(3, np.nan)) == PERIOD_ATOL

@@ -308,7 +308,7 @@ def bifurcation_oscillator(args, cfg, src) -> int:
                                       "directions": list(runs), "wall_sweep_s": wall}
     for d, r in runs.items():
         pts = np.asarray(r["sweep"].poincare("q", 0))
-        atol = nonlinear.PERIOD_ATOL * max(float(np.max(np.abs(pts))), 1e-300) if args.atol is None else float(args.atol)
+        atol = nonlinear.points_atol(pts) if args.atol is None else float(args.atol)
         kinds = [m["type"] for m in classify_points(pts, rtol=args.rtol, atol=atol)]
         arrays[f"{d}_poincare"] = pts
         arrays[f"{d}_status"] = r["status"]

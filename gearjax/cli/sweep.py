@@ -589,7 +589,7 @@ def cmd_bifurcation(args) -> int:
 
     output, signal = _output_signal(model, args.output)
     points = signal(res)[:, ::args.samples]  # (S, periods): the sample at the start of each period
-    atol = args.atol if args.atol is not None else nonlinear.PERIOD_ATOL * float(np.nanmax(np.abs(points)) or 1.0)
+    atol = args.atol if args.atol is not None else nonlinear.points_atol(points)
     motions = classify_points(points, rtol=args.rtol, atol=atol)
     types = [m["type"] for m in motions]
     np.savez(out / "bifurcation.npz", values=values, poincare=points, motion=np.array(types),
