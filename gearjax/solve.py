@@ -860,24 +860,33 @@ def _static_start(model, t0: float = 0.0):
     Falls back, with a warning, to the linear mean-stiffness deflection
     (:func:`~gearjax.dynamics.linear_static`) when there is no static solution (a load on a
     rigid-body mode: ValueError from static_equilibrium) or Newton did not converge; under tracing
-    the fallback is chosen per value (``jnp.where`` on the convergence flag), without a warning."""
-    from .static import static_equilibrium
+    the fallback is chosen per value (``jnp.where`` on the convergence flag), without a warning.
+    When every law is linear (:func:`gearjax.static.is_linear_static`) the equilibrium is one linear
+    solve (:func:`gearjax.static.linear_start`, Newton's own start, where it stops at once)."""
+    from .static import check_rest_balance, is_linear_static, linear_start, static_equilibrium
 
     mdl = jax.lax.stop_gradient(model)
     q_lin = linear_static(mdl)
     if mdl.n_meshes == 0:
         return jax.lax.stop_gradient(q_lin)
     try:
-        st = static_equilibrium(mdl, ts=jnp.asarray([t0], dtype=float), check=False)
+        if is_linear_static(mdl):  # one linear solve, not a compiled Newton loop that stops at its start
+            if is_concrete(mdl):
+                check_rest_balance(mdl, t0)
+            q_s = linear_start(mdl, t0)
+            ok = jnp.all(jnp.isfinite(q_s))
+        else:
+            st = static_equilibrium(mdl, ts=jnp.asarray([t0], dtype=float), check=False)
+            q_s = st.q[0]
+            ok = st.converged[0] & jnp.all(jnp.isfinite(q_s))
     except ValueError as exc:
         warnings.warn(f"y0='static': no static equilibrium ({str(exc).splitlines()[0]}); starting from the "
                       "linear mean-stiffness deflection instead", stacklevel=4)
         return jax.lax.stop_gradient(q_lin)
-    ok = st.converged[0] & jnp.all(jnp.isfinite(st.q[0]))
     if is_concrete(ok) and not bool(ok):
         warnings.warn("y0='static': the static equilibrium did not converge at the start time; starting from the "
                       "linear mean-stiffness deflection instead", stacklevel=4)
-    return jax.lax.stop_gradient(jnp.where(ok, st.q[0], q_lin))
+    return jax.lax.stop_gradient(jnp.where(ok, q_s, q_lin))
 
 
 def _initial_state(model, system, y0):

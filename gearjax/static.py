@@ -162,18 +162,7 @@ def static_equilibrium(
     ts = jnp.atleast_1d(jnp.asarray(ts, dtype=float))
 
     if is_concrete(model):
-        nmat = np.asarray(rigid_body_modes(model))
-        if nmat.shape[1]:
-            f0n = np.asarray(_rest_load(model, ts[0]))
-            # measure the load on each mode relative to the load size along a unit-norm mode
-            unbalanced = np.abs(nmat.T @ f0n)
-            if np.any(unbalanced > 1e-8 * max(np.linalg.norm(f0n), 1e-300)):
-                raise ValueError(
-                    "The stiffness is singular (rigid-body modes) and the static load (`load_const` plus "
-                    "constant element forces) is not "
-                    f"self-equilibrated: its component on the rigid-body modes is {unbalanced}. "
-                    "Ground a member (support stiffness) or balance the torques."
-                )
+        check_rest_balance(model, ts[0])
     q, it, res, done, delta, force, in_contact = _static_core(model, ts, q0, law, width, float(tol), int(max_iter))
     out = StaticResult(
         ts=ts, q=q, mesh_deflection=delta, mesh_force=force, converged=done,
@@ -192,6 +181,58 @@ def static_equilibrium(
     return out
 
 
+def check_rest_balance(model: GearTrainModel, t0) -> None:
+    """``ValueError`` when K̄ is singular (rigid-body modes) and the static load at rest
+    (:func:`_rest_load` at `t0` [s]) is not self-equilibrated: its component on a unit-norm mode
+    exceeds 1e-8 of its norm, so no static equilibrium exists (concrete models)."""
+    nmat = np.asarray(rigid_body_modes(model))
+    if nmat.shape[1]:
+        f0n = np.asarray(_rest_load(model, t0))
+        unbalanced = np.abs(nmat.T @ f0n)
+        if np.any(unbalanced > 1e-8 * max(np.linalg.norm(f0n), 1e-300)):
+            raise ValueError(
+                "The stiffness is singular (rigid-body modes) and the static load (`load_const` plus "
+                "constant element forces) is not "
+                f"self-equilibrated: its component on the rigid-body modes is {unbalanced}. "
+                "Ground a member (support stiffness) or balance the torques."
+            )
+
+
+def _linear_solution(model, t, kmat, proj, reg):
+    """q solving (K_s − K_Ω + Vᵀ diag(k(t)) V + P + reg) q = f0 − Vᵀ (k(t) ⊙ e(t)): the equilibrium
+    of the linear mesh law at `t` (no backlash), with the rigid-body projector P of
+    :func:`_projector`; Newton's start, and the whole answer when every law is linear."""
+    v = model.mesh_rows
+    k = mesh_stiffness(model, t)
+    e, _ = transmission_error(model, t)
+    kt = kmat + v.T @ (k[:, None] * v) + proj + reg
+    return jnp.linalg.solve(kt, model.load_const - v.T @ (k * e))
+
+
+def _regularisers(model):
+    """(K_s − K_Ω, P, 1e-12·diag|K̄|): the static solve's stiffness, projector and regulariser."""
+    kmat = model.stiffness - model.centripetal
+    reg = 1e-12 * jnp.diag(jnp.abs(jnp.diag(model.static_stiffness_matrix())))
+    return kmat, _projector(model), reg
+
+
+def is_linear_static(model: GearTrainModel) -> bool:
+    """True when the static residual is linear in q: no backlash law and no force family beyond the
+    meshes and the loads (a clutch or tooth friction has its own static force)."""
+    return model.backlash_law == "none" and not model.elements
+
+
+@eqx.filter_jit
+def linear_start(model: GearTrainModel, t0) -> Array:
+    """The static equilibrium at `t0` [s] of a model whose laws are all linear
+    (:func:`is_linear_static`): one linear solve, the point :func:`static_equilibrium`'s Newton
+    starts from, and stops at with no iteration when that residual (round-off) is within its
+    tolerance. As a constant (``stop_gradient``): the start of a simulation."""
+    mdl = jax.lax.stop_gradient(model)
+    kmat, proj, reg = _regularisers(mdl)
+    return jax.lax.stop_gradient(_linear_solution(mdl, jnp.asarray(t0, dtype=float), kmat, proj, reg))
+
+
 @eqx.filter_jit
 def _rest_load(model, t0):
     """The load at rest, in one compiled program: the constant loads plus the families' static
@@ -207,12 +248,10 @@ def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
     f0 = model.load_const
     meshes = model.meshes
     others = model.families[1:]
-    proj = _projector(model)
-    kmat = model.stiffness - model.centripetal
+    kmat, proj, reg = _regularisers(model)
     v = model.mesh_rows
     b = model.mesh_backlash
     kbar_abs = jnp.abs(kmat) + jnp.abs(v).T @ (model.mesh_k_mean[:, None] * jnp.abs(v))
-    reg = 1e-12 * jnp.diag(jnp.abs(jnp.diag(model.static_stiffness_matrix())))
 
     def solve_at(t, qinit):
         k = mesh_stiffness(model, t)
@@ -278,13 +317,7 @@ def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
         return q, it, jax.lax.stop_gradient(r / tolerance(q) * tol), done
 
     if q0 is None:
-        def linear_guess(t):
-            k = mesh_stiffness(model, t)
-            e, _ = transmission_error(model, t)
-            kt = kmat + v.T @ (k[:, None] * v) + proj + reg
-            return jnp.linalg.solve(kt, f0 - v.T @ (k * e))
-
-        qinit = jax.lax.map(linear_guess, ts)
+        qinit = jax.lax.map(lambda t: _linear_solution(model, t, kmat, proj, reg), ts)
     else:
         qinit = jnp.broadcast_to(jnp.asarray(q0, dtype=float), (ts.shape[0], model.n_dofs))
     # lax.map, not vmap: a batched LU (jaxlib's CPU getrf splits a batch over XLA's intra-op thread

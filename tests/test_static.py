@@ -49,6 +49,32 @@ def test_unbalanced_load_on_rigid_body_mode_raises():
         static_equilibrium(bad, n_points=2)
 
 
+def test_simulation_start_of_a_linear_model_is_newtons_answer():
+    """simulate's static start takes one linear solve when every law is linear; that is the point
+    Newton (static_equilibrium) starts from and stops at with zero iterations, to the last bit.
+    The unbalanced-load case still falls back to the linear mean-stiffness deflection, with a
+    warning; a dead-zone model still goes through Newton."""
+    from gearjax.solve import _static_start
+    from gearjax.static import is_linear_static
+
+    model = make_torsional_stage(carrier_k=0.0, pinhole=5e-6, k_var=0.2, torque_force=FS)
+    assert is_linear_static(model)
+    t0 = 1.3e-4
+    st = static_equilibrium(model, ts=jnp.asarray([t0]))
+    assert int(st.iterations[0]) == 0
+    np.testing.assert_array_equal(np.asarray(_static_start(model, t0)), np.asarray(st.q[0]))
+    bad = eqx.tree_at(lambda m: m.load_const, model, model.load_const.at[4].set(0.0))
+    with pytest.warns(UserWarning, match="no static equilibrium.*self-equilibrated"):
+        q_bad = _static_start(bad)
+    np.testing.assert_allclose(np.asarray(q_bad), np.asarray(gearjax.dynamics.linear_static(bad)), rtol=0, atol=0)
+    dz = make_torsional_stage(carrier_k=0.0, pinhole=5e-6, k_var=0.2, torque_force=FS, backlash=1e-6,
+                              law="deadzone")
+    assert not is_linear_static(dz)
+    st_dz = static_equilibrium(dz, ts=jnp.asarray([t0]))
+    assert int(st_dz.iterations[0]) > 0  # the gap moves the equilibrium: Newton iterates
+    np.testing.assert_allclose(np.asarray(_static_start(dz, t0)), np.asarray(st_dz.q[0]), rtol=1e-12, atol=0)
+
+
 def test_floating_sun_equalises_load():
     """Zero radial sun support, N = 3: the sun floats and the shares are equal despite the error."""
     model = make_floating_sun_stage(k_sb=0.0, pinhole=8e-6, k_var=0.2, torque_force=FS)
