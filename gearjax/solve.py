@@ -272,6 +272,10 @@ def fixed_step_count(
     `min_steps`, with ρ·h ≤ `stability`, h = period / steps, ρ = :func:`~gearjax.dynamics.max_rate`
     (the fastest linearised rate at peak mesh stiffness). Needs concrete model values; call it
     outside ``jit``/``grad`` and pass the result as `steps_per_period`.
+
+    Warns on a model with tooth friction: its force jumps where a tooth pair enters or leaves
+    contact, so RK4 at this step is first order (about 1 % of the response's peak-to-peak on a
+    20/40-tooth pair at 150 rad/s, halving as the steps double; README, known limitations).
     """
     if not is_concrete(model):
         raise ValueError(
@@ -279,6 +283,14 @@ def fixed_step_count(
             "compute it outside with `fixed_step_count(model, ...)`."
         )
     _check_stability(stability)
+    from .forces import ToothFrictionFamily
+
+    if model.element(ToothFrictionFamily) is not None:
+        warnings.warn(
+            "tooth friction makes the fixed RK4 step first order (the friction force jumps where a tooth "
+            "pair enters or leaves contact): at this step count the response can be off by about 1 % of "
+            "its peak-to-peak (measured on a 20/40-tooth pair), halving as the steps double; use "
+            "method='adaptive', or compare with twice `steps_per_period`", stacklevel=2)
     T = float(mesh_period(model)) if period is None else float(period)
     rho = max_rate(model)
     steps = max(int(min_steps), int(math.ceil(rho * T / stability)))

@@ -25,6 +25,17 @@
   the same program at level 0 alone, at the default level, or with the elemental emitters at
   level 1 gives a smooth derivative equal to forward mode to 1e-14. At level 1 they saved only 7 %
   of the suite's test time, and were slower on the gradient tests.
+- Where the adaptive programs' size comes from (diffrax 0.7.2, the 3-planet stage of
+  test_gradients.py): 2 200 of the 3 481 HLO ops of the forward ``_core_adaptive`` program, and
+  2 200 of the 4 020 of its linearisation, are diffrax's integration loop computing t1 − 100 ulp as
+  100 unrolled ``prevbefore`` calls on the traced end time. Changing it means patching a
+  dependency's internals, so it is left to upstream; edited to one call in a scratch venv
+  (measurement only), the first adaptive call took 5.6 s instead of 6.7 s and its first gradient
+  11.4 s instead of 13.1 s.
+- Equinox's runtime checks put a host callback in every solver program, so JAX keeps those out of
+  the shared persistent cache. ``EQX_ON_ERROR=nan`` removes the callbacks, but over four gradient
+  modules the workers then had 17 cache hits instead of 18: the two workers rarely compile the same
+  program, so the setting is not used.
 """
 
 from __future__ import annotations

@@ -457,9 +457,23 @@ def test_grad_wrt_clutch_mu_dynamic_matches_central_difference():
     assert g == pytest.approx(fd, rel=1e-4)
 
 
+def test_fixed_step_count_warns_that_tooth_friction_makes_rk4_first_order():
+    """The fixed-step rule is the one place every fixed path (simulate, sweep, fixed_sweep) takes
+    its default step count from: with tooth friction it says the step is first order there."""
+    import warnings
+
+    with pytest.warns(UserWarning, match="tooth friction makes the fixed RK4 step first order"):
+        n_f = fixed_step_count(_gear_pair((_tooth_friction(0.05),)), n_per_period=16)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        n_0 = fixed_step_count(_gear_pair(), n_per_period=16)
+    assert n_f >= n_0 > 0  # the count itself is the frictionless rule (friction adds no stiffness)
+
+
 def test_grad_wrt_tooth_friction_mu_matches_central_difference():
     base = _gear_pair((_tooth_friction(0.05),))
-    steps = fixed_step_count(base, n_per_period=16)
+    with pytest.warns(UserWarning, match="first order"):
+        steps = fixed_step_count(base, n_per_period=16)
 
     def objective(mu):
         m = eqx.tree_at(lambda mm: mm.elements[0].law.mu, base, mu)
