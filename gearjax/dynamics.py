@@ -219,21 +219,24 @@ def linear_static(model: GearTrainModel) -> Array:
     return _pinv_psd(kbar) @ rhs
 
 
-@eqx.filter_jit
 def default_backlash_width(model: GearTrainModel, fraction: float = 0.05) -> Array:
     """Default transition width w_j [m] of the smooth dead zone: `fraction` × the linear static
     mesh deflection |V q_st + e0|_j beyond the gap (so the smooth static force is within
     fraction·e^{−1/fraction} of the exact law: 1e-10 at 5 %), floored at 0.1 nm; where the mesh
     carries no static load (free vibration: nothing else sets a length), 0.02 b_j (or 1 nm at
-    b = 0). Concrete values; no gradient."""
+    b = 0). No gradient. On a concrete model the few operations after q_st run in numpy (every
+    assembly calls this: as a program of its own it cost a compilation per model structure, and
+    q_st's program is the one simulate's start reuses)."""
     mdl = jax.lax.stop_gradient(model)
     if mdl.n_meshes == 0:
         return jnp.zeros((0,))
-    d = jnp.abs(mdl.mesh_rows @ linear_static(mdl) + mdl.te_const)
-    b = mdl.mesh_backlash
-    loaded = d > 1e-6 * jnp.max(jnp.append(d, 1e-300))
-    w = jnp.where(loaded, jnp.maximum(fraction * d, 1e-10), jnp.where(b > 0, 0.02 * b, 1e-9))
-    return jax.lax.stop_gradient(w)
+    xp = np if is_concrete(mdl) else jnp
+    q_st = xp.asarray(linear_static(mdl))
+    d = xp.abs(xp.asarray(mdl.mesh_rows) @ q_st + xp.asarray(mdl.te_const))
+    b = xp.asarray(mdl.mesh_backlash)
+    loaded = d > 1e-6 * xp.max(xp.append(d, 1e-300))
+    w = xp.where(loaded, xp.maximum(fraction * d, 1e-10), xp.where(b > 0, 0.02 * b, 1e-9))
+    return jax.lax.stop_gradient(jnp.asarray(w, dtype=float))
 
 
 # --------------------------------------------------------------------------------------------
