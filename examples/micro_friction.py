@@ -25,7 +25,9 @@ Friction makes the train lose power; the output torque is the lossless balanced 
 motor (a viscous speed–torque gradient, ``system.motor_damping_N_m_s_per_rad``) supplies the loss
 by running slightly slower (`input_speed_drop_rad_s`), and the meshes upstream carry more than the
 frictionless load. The fixed step comes from the fastest linearised rate including the tangent
-damping μ F/v₀ of the smooth friction direction at the pitch point (μ ≤ 0.15).
+damping μ F/v₀ of the smooth friction direction at the pitch point (μ ≤ 0.15). With friction the
+fixed RK4 step is first order (the friction force jumps where a tooth pair enters or leaves
+contact; README, known limitations): halve ``--stability`` to see how much the step moves a result.
 
 Outputs (``--out DIR``): ``micro_friction.png`` (mesh force over the window, its spectrum, friction
 power per stage, μ of the two tooth pairs) and ``micro_friction.json`` (inputs, gearjax version,
