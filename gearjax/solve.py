@@ -275,7 +275,8 @@ def fixed_step_count(
 
     Warns on a model with tooth friction: its force jumps where a tooth pair enters or leaves
     contact, so RK4 at this step is first order (about 1 % of the response's peak-to-peak on a
-    20/40-tooth pair at 150 rad/s, halving as the steps double; README, known limitations).
+    20/40-tooth pair at 150 rad/s, falling in proportion to the step on average but unevenly, as
+    the jumps fall differently within a step; README, known limitations).
     """
     if not is_concrete(model):
         raise ValueError(
@@ -289,8 +290,8 @@ def fixed_step_count(
         warnings.warn(
             "tooth friction makes the fixed RK4 step first order (the friction force jumps where a tooth "
             "pair enters or leaves contact): at this step count the response can be off by about 1 % of "
-            "its peak-to-peak (measured on a 20/40-tooth pair), halving as the steps double; use "
-            "method='adaptive', or compare with twice `steps_per_period`", stacklevel=2)
+            "its peak-to-peak (measured on a 20/40-tooth pair), falling in proportion to the step on average "
+            "but unevenly; use method='adaptive', or compare with a larger `steps_per_period`", stacklevel=2)
     T = float(mesh_period(model)) if period is None else float(period)
     rho = max_rate(model)
     steps = max(int(min_steps), int(math.ceil(rho * T / stability)))
