@@ -29,8 +29,8 @@
   test_gradients.py): 2 200 of the 3 481 HLO ops of the forward ``_core_adaptive`` program, and
   2 200 of the 4 020 of its linearisation, are diffrax's integration loop computing t1 − 100 ulp as
   100 unrolled ``prevbefore`` calls on the traced end time. Changing it means patching a
-  dependency's internals, so it is left to upstream; edited to one call in a scratch venv
-  (measurement only), the first adaptive call took 5.6 s instead of 6.7 s and its first gradient
+  dependency's internals, so it is left to upstream; with the installed copy edited to one call
+  for a measurement (and restored), the first adaptive call took 5.6 s instead of 6.7 s and its first gradient
   11.4 s instead of 13.1 s.
 - Equinox's runtime checks put a host callback in every solver program, so JAX keeps those out of
   the shared persistent cache. ``EQX_ON_ERROR=nan`` removes the callbacks, but over four gradient
