@@ -104,6 +104,7 @@ from .dynamics import (
     validate_model,
     vector_field,
 )
+from .forces import ToothFrictionFamily
 from .model import GearTrainModel
 
 __all__ = ["RK4", "SimulationResult", "simulate", "SteadyWindow", "FixedSteps", "Adaptive", "fixed_step_count",
@@ -284,8 +285,6 @@ def fixed_step_count(
             "compute it outside with `fixed_step_count(model, ...)`."
         )
     _check_stability(stability)
-    from .forces import ToothFrictionFamily
-
     if model.element(ToothFrictionFamily) is not None:
         warnings.warn(
             "tooth friction makes the fixed RK4 step first order (the friction force jumps where a tooth "

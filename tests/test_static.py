@@ -66,7 +66,7 @@ def test_simulation_start_of_a_linear_model_is_newtons_answer():
     bad = eqx.tree_at(lambda m: m.load_const, model, model.load_const.at[4].set(0.0))
     with pytest.warns(UserWarning, match="no static equilibrium.*self-equilibrated"):
         q_bad = _static_start(bad)
-    np.testing.assert_allclose(np.asarray(q_bad), np.asarray(gearjax.dynamics.linear_static(bad)), rtol=0, atol=0)
+    np.testing.assert_array_equal(np.asarray(q_bad), np.asarray(gearjax.dynamics.linear_static(bad)))
     dz = make_torsional_stage(carrier_k=0.0, pinhole=5e-6, k_var=0.2, torque_force=FS, backlash=1e-6,
                               law="deadzone")
     assert not is_linear_static(dz)
