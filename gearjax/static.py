@@ -11,10 +11,14 @@ force). The centripetal softening K_Ω is included (it is zero unless the builde
 damping and inertia are absent (quasi-static).
 
 Solver: damped Newton (backtracking on ‖R‖, Armijo constant 1e-4, up to 30 halvings) in a
-``lax.while_loop`` with a fixed iteration cap, vectorised over times with ``vmap``, wrapped in
+``lax.while_loop`` with a fixed iteration cap, one time after another (``lax.map``), wrapped in
 ``jax.lax.custom_root`` so derivatives with respect to model parameters come from the implicit
 function theorem (not from unrolling). For the exact dead zone R is piecewise linear and Newton
-behaves like an active-set method (a few iterations). The result records convergence per time and
+behaves like an active-set method (a few iterations). When R is linear (law "none" and no force
+family beyond the meshes and loads, e.g. no clutch) and no `q0` is given, Newton's start, one linear
+solve per time, is already the answer; it is then taken without compiling the Newton loop
+(iterations 0, Newton's own convergence test; derivatives of that solve are the implicit ones), and
+Newton runs only where round-off fails the test. The result records convergence per time and
 :func:`static_equilibrium` raises ``RuntimeError`` if any time did not converge (unless
 ``check=False``).
 
@@ -163,7 +167,16 @@ def static_equilibrium(
 
     if is_concrete(model):
         check_rest_balance(model, ts[0])
-    q, it, res, done, delta, force, in_contact = _static_core(model, ts, q0, law, width, float(tol), int(max_iter))
+    outs = None
+    if law == "none" and not model.elements and q0 is None:
+        # a linear residual (as in is_linear_static): Newton would stop at its start, so its loop
+        # is not compiled
+        outs = _linear_core(model, ts, width, float(tol))
+        if is_concrete(outs[3]) and not np.all(np.asarray(outs[3])):
+            outs = None  # round-off above the tolerance somewhere: let Newton iterate
+    if outs is None:
+        outs = _static_core(model, ts, q0, law, width, float(tol), int(max_iter))
+    q, it, res, done, delta, force, in_contact = outs
     out = StaticResult(
         ts=ts, q=q, mesh_deflection=delta, mesh_force=force, converged=done,
         iterations=it, residual=res, in_contact=in_contact,
@@ -244,30 +257,12 @@ def _rest_load(model, t0):
 
 @eqx.filter_jit
 def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
-    """Damped Newton per time (vmapped), implicit derivatives via custom_root."""
-    f0 = model.load_const
-    meshes = model.meshes
-    others = model.families[1:]
+    """Damped Newton per time (lax.map), implicit derivatives via custom_root."""
     kmat, proj, reg = _regularisers(model)
-    v = model.mesh_rows
-    b = model.mesh_backlash
-    kbar_abs = jnp.abs(kmat) + jnp.abs(v).T @ (model.mesh_k_mean[:, None] * jnp.abs(v))
+    kbar_abs = _kbar_abs(model, kmat)
 
     def solve_at(t, qinit):
-        k = mesh_stiffness(model, t)
-        e, _ = transmission_error(model, t)
-
-        def resid(q):
-            ctx: dict = {}
-            r = kmat @ q - meshes.static_force(t, q, ctx, law=law, width=width)
-            for fam in others:
-                r = r - fam.static_force(t, q, ctx)
-            return r
-
-        scale = jnp.max(jnp.abs(f0)) + jnp.max(jnp.abs(v.T @ (k * e))) if v.shape[0] else jnp.max(jnp.abs(f0))
-
-        def tolerance(q):
-            return tol * (scale + jnp.max(kbar_abs @ jnp.abs(q)) + jnp.finfo(q.dtype).tiny)
+        resid, tolerance = _residual_and_tolerance(model, t, law, width, tol, kmat, kbar_abs)
 
         def newton(f, x0):
             # f is traced three times (start, value-and-Jacobian, line search), not six (a 12 %
@@ -325,12 +320,70 @@ def _static_core(model, ts, q0, law: str, width, tol: float, max_iter: int):
     # machine (jax 0.10.2; all pool threads waiting in ParallelBatchMap). One time point at a time
     # keeps every LU unbatched; each Newton loop also stops at its own iteration count.
     q, it, res, done = jax.lax.map(lambda a: solve_at(*a), (ts, qinit))
+    return (q, it, res, done) + _contact_outputs(model, ts, q, law, width)
+
+
+@eqx.filter_jit
+def _linear_core(model, ts, width, tol: float):
+    """:func:`_static_core`'s outputs for a linear static residual (law "none",
+    :func:`is_linear_static`) without its Newton loop: the linear solution at each time
+    (:func:`_linear_solution`, Newton's start) with Newton's own residual and convergence test, and
+    zero iterations; where that test fails Newton would iterate, and the caller runs it."""
+    kmat, proj, reg = _regularisers(model)
+    kbar_abs = _kbar_abs(model, kmat)
+
+    def at(t):
+        q = _linear_solution(model, t, kmat, proj, reg)
+        resid, tolerance = _residual_and_tolerance(model, t, "none", width, tol, kmat, kbar_abs)
+        r, tl = jnp.max(jnp.abs(resid(q))), tolerance(q)
+        return q, jax.lax.stop_gradient(r / tl * tol), jax.lax.stop_gradient(r <= tl)
+
+    q, res, done = jax.lax.map(at, ts)  # lax.map, not vmap: see _static_core
+    it = jnp.zeros(ts.shape, dtype=int)
+    return (q, it, res, done) + _contact_outputs(model, ts, q, "none", width)
+
+
+def _kbar_abs(model, kmat):
+    """|K_s − K_Ω| + |V|ᵀ diag(k̄) |V|: the stiffness magnitudes of the convergence scale."""
+    v = model.mesh_rows
+    return jnp.abs(kmat) + jnp.abs(v).T @ (model.mesh_k_mean[:, None] * jnp.abs(v))
+
+
+def _residual_and_tolerance(model, t, law: str, width, tol: float, kmat, kbar_abs):
+    """The static residual R(q) = (K_s − K_Ω) q − Σ families' static forces at `t` [s], and the
+    convergence bound ‖R‖_∞ ≤ tol · (‖f0‖_∞ + ‖Vᵀ (k ⊙ e)‖_∞ + ‖|K̄| |q|‖_∞)."""
+    f0, v = model.load_const, model.mesh_rows
+    meshes, others = model.meshes, model.families[1:]
+
+    def resid(q):
+        ctx: dict = {}
+        r = kmat @ q - meshes.static_force(t, q, ctx, law=law, width=width)
+        for fam in others:
+            r = r - fam.static_force(t, q, ctx)
+        return r
+
+    if v.shape[0]:
+        k = mesh_stiffness(model, t)
+        e, _ = transmission_error(model, t)
+        scale = jnp.max(jnp.abs(f0)) + jnp.max(jnp.abs(v.T @ (k * e)))
+    else:
+        scale = jnp.max(jnp.abs(f0))
+
+    def tolerance(q):
+        return tol * (scale + jnp.max(kbar_abs @ jnp.abs(q)) + jnp.finfo(q.dtype).tiny)
+
+    return resid, tolerance
+
+
+def _contact_outputs(model, ts, q, law: str, width):
+    """(δ, drive minus back flank force, in contact) at the equilibria `q` (T, n)."""
+    meshes, b = model.meshes, model.mesh_backlash
     e, _ = transmission_error(model, ts)
-    delta = q @ v.T + e
+    delta = q @ model.mesh_rows.T + e
     # the mesh family's own drive and back flanks (a translational model's back line V' is not −V)
     (f_drive, _), (f_back, _) = meshes.flank_forces(ts, q, q, law=law, width=width, velocity=False)
     in_contact = (delta > b) | (q @ meshes.back_rows.T - e > b)
-    return q, it, res, done, delta, f_drive - f_back, in_contact
+    return delta, f_drive - f_back, in_contact
 
 
 def static_load_sharing(

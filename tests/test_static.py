@@ -57,12 +57,19 @@ def test_simulation_start_of_a_linear_model_is_newtons_answer():
     from gearjax.solve import _static_start
     from gearjax.static import is_linear_static
 
+    from gearjax.static import _static_core
+
     model = make_torsional_stage(carrier_k=0.0, pinhole=5e-6, k_var=0.2, torque_force=FS)
     assert is_linear_static(model)
     t0 = 1.3e-4
     st = static_equilibrium(model, ts=jnp.asarray([t0]))
     assert int(st.iterations[0]) == 0
     np.testing.assert_array_equal(np.asarray(_static_start(model, t0)), np.asarray(st.q[0]))
+    # static_equilibrium itself skips the Newton loop here: its every output is Newton's
+    newton = _static_core(model, jnp.asarray([t0]), None, "none", model.mesh_backlash_width, 1e-11, 60)
+    for got, want in zip((st.q, st.iterations, st.residual, st.converged, st.mesh_deflection, st.mesh_force,
+                          st.in_contact), newton, strict=True):
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(want))
     bad = eqx.tree_at(lambda m: m.load_const, model, model.load_const.at[4].set(0.0))
     with pytest.warns(UserWarning, match="no static equilibrium.*self-equilibrated"):
         q_bad = _static_start(bad)
@@ -143,9 +150,13 @@ def test_bad_arguments():
     np.testing.assert_allclose(smooth.mesh_force, lin.mesh_force, rtol=1e-9)
 
 
-def test_static_gradient_matches_finite_difference():
-    """Implicit differentiation (custom_root) of the static load sharing wrt the sun bearing."""
-    base = make_floating_sun_stage(k_sb=2e8, pinhole=8e-6, torque_force=FS)
+@pytest.mark.parametrize("law", ["none", "deadzone"])
+def test_static_gradient_matches_finite_difference(law):
+    """d(static load sharing)/d(sun bearing stiffness): through the linear solve (law "none", no
+    Newton loop) and by implicit differentiation (custom_root) of Newton's answer (a dead zone
+    whose gap every mesh closes, so both laws give the same equilibrium up to the gap)."""
+    base = make_floating_sun_stage(k_sb=2e8, pinhole=8e-6, torque_force=FS,
+                                   backlash=1e-9 if law == "deadzone" else 0.0, law=law)
     kdiag = jnp.diag(jnp.array([1.0, 1.0, 0, 0, 0, 0]))
 
     def f(k_sb):
@@ -159,6 +170,8 @@ def test_static_gradient_matches_finite_difference():
     h = 1e-3 * k0
     fd = (float(vg(jnp.asarray(k0 + h))[0]) - float(vg(jnp.asarray(k0 - h))[0])) / (2 * h)
     assert g == pytest.approx(fd, rel=1e-5)
+    it = static_equilibrium(eqx.tree_at(lambda x: x.stiffness, base, k0 * kdiag), ts=jnp.array([0.0])).iterations
+    assert (int(it[0]) == 0) == (law == "none")
 
 
 def test_lumped_file_input_torque_loads_the_stage():
