@@ -11,20 +11,26 @@
   native stacks (gdb) showed every XLA intra-op pool thread blocked in jaxlib's batched-LU
   ``ParallelBatchMap``; the static solve now maps its time points one by one (see
   ``gearjax/static.py``), and a test still running after 5 minutes dumps its Python stacks.
-- XLA compiles the tests' programs with LLVM's optimisation level 0
-  (``--xla_backend_optimization_level=0``): the suite's compiled programs are small and short-lived,
-  so optimising them costs more than it saves (the whole suite uses about a fifth less CPU time).
-  The results differ from the default level only by round-off (measured: 3e-15 relative on fixed-
-  step runs and gradients; an adaptive run of the clutch train 4e-9, through its step controller);
-  tests assert against tolerances far above that, and must pass at both levels. Set
-  ``GEARJAX_TEST_XLA_OPT=default`` to compile as a user's program is compiled.
-- XLA's elemental fusion emitters (``--xla_cpu_use_fusion_emitters=false``) were measured and are
-  not used. At level 0 they cut the suite from 773 s to 594 s here, but that combination is not
-  round-off-equal to the default: the reverse-mode gradient of an adaptive run (test_solve.py's forward-vs-reverse
-  check) moved by 1.4e-6 relative and scattered by 1e-6 under 1e-13 changes of its input, while
-  the same program at level 0 alone, at the default level, or with the elemental emitters at
-  level 1 gives a smooth derivative equal to forward mode to 1e-14. At level 1 they saved only 7 %
-  of the suite's test time, and were slower on the gradient tests.
+- XLA compiles the tests' programs with its elemental fusion emitters at LLVM optimisation level 1
+  (``--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=1``): the suite's
+  programs are many, small and short-lived, and about four fifths of its time was making them.
+  Measured on a 2-core machine, whole suite with 2 workers (651 tests): 748 s (23.4 CPU-minutes)
+  with the default MLIR fusion emitters at level 0, 507 s (15.8 CPU-minutes) with these. Results
+  differ from a user's default compilation by round-off only, less than at level 0 did (a fixed-step
+  and an adaptive run of a floating-sun stage: equal to the last bit; their gradients 2.6e-16 and
+  5.3e-16 relative; an adaptive run of the two-speed clutch train 4.9e-15; level 0 with the fusion
+  emitters: 1.9e-15, 6.3e-15, 1.6e-15, 3.8e-14, 1.3e-15). Tests assert against tolerances far
+  above that, and must pass with ``GEARJAX_TEST_XLA_OPT=default`` (compile as a user's program
+  is compiled) too. XLA aborts on a flag it does not know, so the flags are first tried in a
+  subprocess; where this jaxlib lacks them the suite falls back to level 0 alone, then to the
+  default. Flags already in ``XLA_FLAGS`` are left alone.
+- The elemental emitters at level 0 are not used, although faster still (594 s in an earlier
+  measurement): there, the
+  reverse-mode gradient of an adaptive run (test_solve.py's forward-vs-reverse check) is off by
+  1.45e-6 relative and scatters by 1.7e-6 under 1e-13 changes of its input. With a checkpoint at
+  every step (``RecursiveCheckpointAdjoint(checkpoints=max_steps)``, nothing recomputed) it is
+  exact, so at that level the backward pass's recomputed steps differ from the forward pass's;
+  levels 1 and 2 agree with forward mode to 1e-14.
 - Where the adaptive programs' size comes from (diffrax 0.7.2, the 3-planet stage of
   test_gradients.py): 2 200 of the 3 481 HLO ops of the forward ``_core_adaptive`` program, and
   2 200 of the 4 020 of its linearisation, are diffrax's integration loop computing t1 − 100 ulp as
@@ -42,6 +48,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 
 # longest first, from `make test`'s --durations report
@@ -68,9 +76,37 @@ _CACHE_ENV = "GEARJAX_TEST_JAX_CACHE_DIR"
 # the subprocesses they start; an xdist run shares its own temporary cache (pytest_configure)
 os.environ.setdefault("GEARJAX_CACHE_DIR", "off")
 
+# the tests' compile flags, fastest first (module docstring)
+TEST_XLA_FLAGS = (
+    "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=1",
+    "--xla_backend_optimization_level=0",
+)
+_FLAGS_ENV = "GEARJAX_TEST_XLA_FLAGS"  # the choice, made once and inherited by the xdist workers
+
+
+def _supported_test_flags(base: str) -> str:
+    """The first of TEST_XLA_FLAGS that this jaxlib accepts (XLA aborts on an unknown flag, so each
+    is tried in a subprocess that compiles one small program), or "" if none."""
+    probe = "import jax.numpy as jnp; (jnp.ones(3) @ jnp.ones(3)).block_until_ready()"
+    for flags in TEST_XLA_FLAGS:
+        env = dict(os.environ, XLA_FLAGS=(base + " " + flags).strip(), JAX_PLATFORMS="cpu")
+        try:
+            ok = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, timeout=300).returncode == 0
+        except subprocess.TimeoutExpired:
+            ok = False
+        if ok:
+            return flags
+    return ""
+
+
 # before JAX starts its CPU backend (it reads XLA_FLAGS then); xdist workers import this file too
-if os.environ.get("GEARJAX_TEST_XLA_OPT", "0") != "default" and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+_base_flags = os.environ.get("XLA_FLAGS", "")
+if (os.environ.get("GEARJAX_TEST_XLA_OPT", "0") != "default"
+        and not any(f in _base_flags for f in ("xla_backend_optimization_level", "xla_cpu_use_fusion_emitters"))):
+    if _FLAGS_ENV not in os.environ:
+        os.environ[_FLAGS_ENV] = _supported_test_flags(_base_flags)
+    if os.environ[_FLAGS_ENV]:
+        os.environ["XLA_FLAGS"] = (_base_flags + " " + os.environ[_FLAGS_ENV]).strip()
 
 
 def pytest_configure(config):
