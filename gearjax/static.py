@@ -223,9 +223,11 @@ def _linear_solution(model, t, kmat, proj, reg):
 
 
 def _regularisers(model):
-    """(K_s − K_Ω, P, 1e-12·diag|K̄|): the static solve's stiffness, projector and regulariser."""
+    """(K_s − K_Ω, P, 1e-12·diag|K̄|): the static solve's stiffness, projector and regulariser.
+    P and the regulariser are constants to derivatives (as in Newton's implicit derivative, where
+    they only fix the solve), so the derivative of the linear solve is the implicit one."""
     kmat = model.stiffness - model.centripetal
-    reg = 1e-12 * jnp.diag(jnp.abs(jnp.diag(model.static_stiffness_matrix())))
+    reg = jax.lax.stop_gradient(1e-12 * jnp.diag(jnp.abs(jnp.diag(model.static_stiffness_matrix()))))
     return kmat, _projector(model), reg
 
 

@@ -172,6 +172,16 @@ def test_static_gradient_matches_finite_difference(law):
     assert g == pytest.approx(fd, rel=1e-5)
     it = static_equilibrium(eqx.tree_at(lambda x: x.stiffness, base, k0 * kdiag), ts=jnp.array([0.0])).iterations
     assert (int(it[0]) == 0) == (law == "none")
+    if law == "none":  # the linear solve's derivative is Newton's implicit one (measured: equal)
+        from gearjax.static import _static_core
+
+        def f_newton(k_sb):
+            m = eqx.tree_at(lambda x: x.stiffness, base, k_sb * kdiag)
+            force = _static_core(m, jnp.array([0.0]), None, "none", m.mesh_backlash_width, 1e-11, 60)[5]
+            return load_sharing(m, force).smooth_mean
+
+        g_newton = float(jax.jit(jax.grad(f_newton))(jnp.asarray(k0)))
+        assert g == pytest.approx(g_newton, rel=1e-12)
 
 
 def test_lumped_file_input_torque_loads_the_stage():
