@@ -168,9 +168,7 @@ def static_equilibrium(
     if is_concrete(model):
         check_rest_balance(model, ts[0])
     outs = None
-    if law == "none" and not model.elements and q0 is None:
-        # a linear residual (as in is_linear_static): Newton would stop at its start, so its loop
-        # is not compiled
+    if is_linear_static(model, law) and q0 is None:  # Newton would stop at its start: not compiled
         outs = _linear_core(model, ts, width, float(tol))
         if is_concrete(outs[3]) and not np.all(np.asarray(outs[3])):
             outs = None  # round-off above the tolerance somewhere: let Newton iterate
@@ -231,10 +229,11 @@ def _regularisers(model):
     return kmat, _projector(model), reg
 
 
-def is_linear_static(model: GearTrainModel) -> bool:
-    """True when the static residual is linear in q: no backlash law and no force family beyond the
-    meshes and the loads (a clutch or tooth friction has its own static force)."""
-    return model.backlash_law == "none" and not model.elements
+def is_linear_static(model: GearTrainModel, law: str | None = None) -> bool:
+    """True when the static residual is linear in q: the backlash law `law` (default the model's)
+    is "none" and there is no force family beyond the meshes and the loads (a clutch or tooth
+    friction has its own static force)."""
+    return (model.backlash_law if law is None else law) == "none" and not model.elements
 
 
 @eqx.filter_jit

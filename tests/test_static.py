@@ -76,7 +76,7 @@ def test_simulation_start_of_a_linear_model_is_newtons_answer():
     np.testing.assert_array_equal(np.asarray(q_bad), np.asarray(gearjax.dynamics.linear_static(bad)))
     dz = make_torsional_stage(carrier_k=0.0, pinhole=5e-6, k_var=0.2, torque_force=FS, backlash=1e-6,
                               law="deadzone")
-    assert not is_linear_static(dz)
+    assert not is_linear_static(dz) and is_linear_static(dz, law="none")
     st_dz = static_equilibrium(dz, ts=jnp.asarray([t0]))
     assert int(st_dz.iterations[0]) > 0  # the gap moves the equilibrium: Newton iterates
     np.testing.assert_allclose(np.asarray(_static_start(dz, t0)), np.asarray(st_dz.q[0]), rtol=1e-12, atol=0)
