@@ -14,8 +14,11 @@
 - XLA compiles the tests' programs with its elemental fusion emitters at LLVM optimisation level 1
   (``--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=1``): the suite's
   programs are many, small and short-lived, and about four fifths of its time was making them.
-  Measured on a 2-core machine, whole suite with 2 workers (651 tests): 748 s (23.4 CPU-minutes)
-  with the default MLIR fusion emitters at level 0, 507 s (15.8 CPU-minutes) with these. Results
+  Measured on a 2-core machine, whole suite with 2 workers (651 tests), three runs within 35
+  minutes: 412 s (12.7 CPU-minutes) with these, 489 s (15.1) with the default MLIR fusion
+  emitters at level 0, 656 s (19.7) with the default compilation (it shared the machine with a
+  74 s test run). (The machine's load moves such
+  runs by a third between hours: the level-0 run took 748 s an hour earlier.) Results
   differ from a user's default compilation by round-off only, less than at level 0 did (a fixed-step
   and an adaptive run of a floating-sun stage: equal to the last bit; their gradients 2.6e-16 and
   5.3e-16 relative; an adaptive run of the two-speed clutch train 4.9e-15; level 0 with the fusion
@@ -24,8 +27,7 @@
   is compiled) too. XLA aborts on a flag it does not know, so the flags are first tried in a
   subprocess; where this jaxlib lacks them the suite falls back to level 0 alone, then to the
   default. Flags already in ``XLA_FLAGS`` are left alone.
-- The elemental emitters at level 0 are not used, although faster still (594 s in an earlier
-  measurement): there, the
+- The elemental emitters at level 0 are not used, although faster still: there, the
   reverse-mode gradient of an adaptive run (test_solve.py's forward-vs-reverse check) is off by
   1.45e-6 relative and scatters by 1.7e-6 under 1e-13 changes of its input. With a checkpoint at
   every step (``RecursiveCheckpointAdjoint(checkpoints=max_steps)``, nothing recomputed) it is
