@@ -50,14 +50,12 @@ def test_unbalanced_load_on_rigid_body_mode_raises():
 
 
 def test_simulation_start_of_a_linear_model_is_newtons_answer():
-    """simulate's static start takes one linear solve when every law is linear; that is the point
-    Newton (static_equilibrium) starts from and stops at with zero iterations, to the last bit.
-    The unbalanced-load case still falls back to the linear mean-stiffness deflection, with a
-    warning; a dead-zone model still goes through Newton."""
+    """simulate's static start, and static_equilibrium itself, take one linear solve when every law
+    is linear; that is the point Newton (`_static_core`) starts from and stops at with zero
+    iterations, to the last bit, in every output. The unbalanced-load case still falls back to the
+    linear mean-stiffness deflection, with a warning; a dead-zone model still goes through Newton."""
     from gearjax.solve import _static_start
-    from gearjax.static import is_linear_static
-
-    from gearjax.static import _static_core
+    from gearjax.static import _static_core, is_linear_static
 
     model = make_torsional_stage(carrier_k=0.0, pinhole=5e-6, k_var=0.2, torque_force=FS)
     assert is_linear_static(model)
