@@ -19,7 +19,7 @@
   emitters at level 0, 656 s (19.7) with the default compilation (it shared the machine with a
   74 s test run). (The machine's load moves such
   runs by a third between hours: the level-0 run took 748 s an hour earlier.) Results
-  differ from a user's default compilation by round-off only, less than at level 0 did (a fixed-step
+  differ from a user's default compilation by round-off only, as they did at level 0 (a fixed-step
   and an adaptive run of a floating-sun stage: equal to the last bit; their gradients 2.6e-16 and
   5.3e-16 relative; an adaptive run of the two-speed clutch train 4.9e-15; level 0 with the fusion
   emitters: 1.9e-15, 6.3e-15, 1.6e-15, 3.8e-14, 1.3e-15). Tests assert against tolerances far
