@@ -117,7 +117,6 @@ def test_default_sliding_scale_is_converged_at_low_speed():
     assert ptp(0.01) < 0.85 * sharp
 
 
-
 def test_fixed_rk4_is_first_order_with_tooth_friction_and_says_so():
     """The README's limit and fixed_step_count's warning, measured: on the 20/40 pair at 150 rad/s
     (constant mesh stiffness, so friction's jumps at pair entry and exit are the only
